@@ -1,0 +1,120 @@
+"""Geometry of one kinematic chain: joint axes, link directions and link frames (SPEC section 1).
+
+Chain i lies at angle phi_i with radial u_i, tangential t_i and vertical z. Its joint angles are
+theta_1 (actuated, about t_i at A_i), theta_2 (relative, about t_i at C_i) and theta_3 (about the
+intermediate link's direction e2, at D_i). With beta = theta_1 + theta_2:
+
+    e1 = cos(theta_1) u - sin(theta_1) z          driving link direction
+    e2 = cos(beta) u - sin(beta) z                intermediate link direction
+    n0 = t x e2                                   undeformed driven link direction at theta_3 = 0
+    d  = cos(theta_3) n0 + sin(theta_3) t         undeformed driven link direction
+
+The driven link's floating frame (origin D_i) has columns [d, e2 x d, e2]: its x axis runs along the
+link, its z axis is the D joint's axis e2 (and the tip Hooke axis a4).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrix: skew(a) @ b = a x b."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+@dataclass(frozen=True)
+class ChainGeometry:
+    """Constant description of chain ``index`` (0, 1, 2): axes, base joint and link lengths (m)."""
+
+    index: int
+    phi_rad: float
+    base_radius_m: float
+    platform_radius_m: float
+    l1_m: float
+    l2_m: float
+    l3_m: float
+
+    @property
+    def u(self) -> np.ndarray:
+        return np.array([np.cos(self.phi_rad), np.sin(self.phi_rad), 0.0])
+
+    @property
+    def t(self) -> np.ndarray:
+        return np.array([-np.sin(self.phi_rad), np.cos(self.phi_rad), 0.0])
+
+    @property
+    def z(self) -> np.ndarray:
+        return np.array([0.0, 0.0, 1.0])
+
+    @property
+    def base_point(self) -> np.ndarray:
+        """A_i = R_b u_i, the actuated joint (m)."""
+        return self.base_radius_m * self.u
+
+    @property
+    def platform_point(self) -> np.ndarray:
+        """r_p u_i, the Hooke joint in platform coordinates (m)."""
+        return self.platform_radius_m * self.u
+
+    def directions(self, theta: np.ndarray):
+        """Unit vectors (e1, e2, n0, d) of the chain at joint angles ``theta`` = (theta_1, theta_2, theta_3)."""
+        u, t, z = self.u, self.t, self.z
+        th1, th2, th3 = theta
+        beta = th1 + th2
+        e1 = np.cos(th1) * u - np.sin(th1) * z
+        e2 = np.cos(beta) * u - np.sin(beta) * z
+        n0 = -np.sin(beta) * u - np.cos(beta) * z  # = t x e2
+        d = np.cos(th3) * n0 + np.sin(th3) * t
+        return e1, e2, n0, d
+
+    def driven_frame(self, theta: np.ndarray) -> np.ndarray:
+        """Rotation matrix of the driven link's floating frame, columns [d, e2 x d, e2]."""
+        _, e2, _, d = self.directions(theta)
+        return np.column_stack((d, np.cross(e2, d), e2))
+
+    def joint_points(self, theta: np.ndarray):
+        """Points A, C, D and the undeformed tip B of the chain (m)."""
+        e1, e2, _, d = self.directions(theta)
+        a = self.base_point
+        c = a + self.l1_m * e1
+        dd = c + self.l2_m * e2
+        return a, c, dd, dd + self.l3_m * d
+
+    def tip_jacobian(self, theta: np.ndarray) -> np.ndarray:
+        """dB/dtheta (3x3) of the undeformed tip B with respect to (theta_1, theta_2, theta_3)."""
+        e1, e2, _, d = self.directions(theta)
+        t = self.t
+        r2 = self.l2_m * e2 + self.l3_m * d
+        return np.column_stack((np.cross(t, self.l1_m * e1 + r2), np.cross(t, r2), np.cross(e2, self.l3_m * d)))
+
+    def tip_velocity_product(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
+        """Velocity-product part of the tip acceleration, (d/dt dB/dtheta) theta_dot (m/s^2)."""
+        e1, e2, n0, d = self.directions(theta)
+        t = self.t
+        w1, w2, w3 = theta_dot
+        wb = w1 + w2
+        omega = wb * t + w3 * e2  # angular velocity of the driven link
+        alpha_vp = w3 * wb * n0
+        rd = self.l3_m * d
+        a_d = -self.l1_m * w1 * w1 * e1 - self.l2_m * wb * wb * e2
+        return a_d + np.cross(alpha_vp, rd) + np.cross(omega, np.cross(omega, rd))
+
+
+def chains_from_config(config) -> tuple[ChainGeometry, ChainGeometry, ChainGeometry]:
+    """The three chain geometries of a :class:`~flexrobot.config.RobotConfig`."""
+    g = config.geometry
+    return tuple(
+        ChainGeometry(
+            index=i,
+            phi_rad=float(np.deg2rad(phi)),
+            base_radius_m=g.base_radius_m,
+            platform_radius_m=g.platform_radius_m,
+            l1_m=config.driving_link.length_m,
+            l2_m=config.intermediate_link.length_m,
+            l3_m=config.driven_link.length_m,
+        )
+        for i, phi in enumerate(g.chain_angles_deg)
+    )

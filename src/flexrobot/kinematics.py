@@ -1,0 +1,156 @@
+"""Kinematics of the rigid mechanism (platform orientation R_P = I): IK, FK, Jacobians, workspace checks.
+
+Inverse kinematics per chain in closed form (SPEC section 1): the component of B_i - A_i along t_i is
+l3 sin(theta_3); the rest is a planar 2R problem with the driving link (l1) and an effective second link
+of length L = sqrt(l2^2 + (l3 cos theta_3)^2) at the angle delta = atan2(l3 cos theta_3, l2) from e2.
+The branch taken is the one whose driving link points outward (e1 . u_i > 0).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .chain import chains_from_config
+from .errors import WorkspaceError
+
+
+def _fmt_point(p) -> str:
+    return "(" + ", ".join(f"{x:.4g}" for x in p) + ")"
+
+
+class Kinematics:
+    """Rigid-mechanism kinematics of a robot configuration.
+
+    Parameters
+    ----------
+    config : RobotConfig
+        The robot description.
+    """
+
+    def __init__(self, config):
+        self.config = config
+        self.chains = chains_from_config(config)
+        self.limits = config.limits
+
+    # -- position ---------------------------------------------------------------------------------
+    def chain_ik(self, chain, p: np.ndarray) -> np.ndarray:
+        """Joint angles (theta_1, theta_2, theta_3) in rad of one chain for platform centre ``p`` (m)."""
+        b = p + chain.platform_point - chain.base_point
+        l1, l2, l3 = chain.l1_m, chain.l2_m, chain.l3_m
+        name = f"chain {chain.index + 1}"
+        sin3 = float(b @ chain.t) / l3
+        if abs(sin3) >= 1.0:
+            raise WorkspaceError(
+                f"{name} cannot reach P={_fmt_point(p)}: needs a tangential offset of {abs(l3 * sin3):.3g} m, "
+                f"the driven link is {l3:.3g} m long"
+            )
+        th3 = float(np.arcsin(sin3))
+        l3c = l3 * np.cos(th3)
+        big_l = float(np.hypot(l2, l3c))
+        delta = float(np.arctan2(l3c, l2))
+        x, y = float(b @ chain.u), -float(b @ chain.z)
+        dist = float(np.hypot(x, y))
+        if dist > l1 + big_l or dist < abs(l1 - big_l):
+            bound = l1 + big_l if dist > l1 + big_l else abs(l1 - big_l)
+            word = "reach is" if dist > l1 + big_l else "minimum reach is"
+            raise WorkspaceError(
+                f"{name} cannot reach P={_fmt_point(p)}: needs {dist:.3g} m, {word} {bound:.3g} m"
+            )
+        cos_g = (dist * dist - l1 * l1 - big_l * big_l) / (2.0 * l1 * big_l)
+        gamma = float(np.arccos(np.clip(cos_g, -1.0, 1.0)))
+        th1 = float(np.arctan2(y, x) - np.arctan2(big_l * np.sin(gamma), l1 + big_l * np.cos(gamma)))
+        th1 = float(np.arctan2(np.sin(th1), np.cos(th1)))
+        if np.cos(th1) <= 0.0:
+            raise WorkspaceError(f"{name} at P={_fmt_point(p)}: the driving link would point inward (theta_1 = {np.degrees(th1):.1f} deg)")
+        if abs(np.sin(gamma)) < self.limits.min_elbow_sine:
+            raise WorkspaceError(
+                f"{name} at P={_fmt_point(p)} is too close to a singularity: elbow angle {np.degrees(gamma):.1f} deg "
+                f"(|sin| < {self.limits.min_elbow_sine})"
+            )
+        if np.cos(th3) < self.limits.min_driven_cosine:
+            raise WorkspaceError(
+                f"{name} at P={_fmt_point(p)} is too close to a singularity: theta_3 = {np.degrees(th3):.1f} deg"
+            )
+        return np.array([th1, gamma - delta, th3])
+
+    def inverse(self, p) -> np.ndarray:
+        """Joint angles (3x3, rad; rows = chains, columns = theta_1, theta_2, theta_3) for platform centre ``p``.
+
+        Raises
+        ------
+        WorkspaceError
+            If a chain cannot reach ``p`` or ``p`` is too close to a singularity.
+        """
+        p = np.asarray(p, dtype=float)
+        theta = np.array([self.chain_ik(c, p) for c in self.chains])
+        self._check_conditioning(p, theta)
+        return theta
+
+    def _check_conditioning(self, p, theta):
+        jac = self.drive_jacobian_from_theta(theta)
+        cond = np.linalg.cond(jac)
+        if not cond < self.limits.max_condition_number:
+            raise WorkspaceError(
+                f"P={_fmt_point(p)} is too close to a singularity: condition number of d(theta_1)/dP is "
+                f"{cond:.3g} (limit {self.limits.max_condition_number:g})"
+            )
+        n0 = np.array([c.directions(th)[2] for c, th in zip(self.chains, theta)])
+        cond_rot = np.linalg.cond(n0)
+        if not cond_rot < self.limits.max_condition_number:
+            raise WorkspaceError(
+                f"P={_fmt_point(p)} is too close to a constraint singularity: the chains no longer block the "
+                f"platform's rotation (condition number {cond_rot:.3g})"
+            )
+
+    def platform_position(self, theta1, guess=None, tol_m: float = 1e-13, max_iter: int = 50) -> np.ndarray:
+        """Forward kinematics: platform centre (m) for drive angles ``theta1`` (3, rad), by Newton on the closure."""
+        theta1 = np.asarray(theta1, dtype=float)
+        p = np.array([0.0, 0.0, -0.7]) if guess is None else np.array(guess, dtype=float)
+        for _ in range(max_iter):
+            theta = np.array([self.chain_ik(c, p) for c in self.chains])
+            residual = theta[:, 0] - theta1
+            step = np.linalg.solve(self.drive_jacobian_from_theta(theta), residual)
+            p = p - step
+            if np.linalg.norm(step) < tol_m:
+                return p
+        raise WorkspaceError(f"forward kinematics did not converge for theta_1 = {theta1} rad")
+
+    # -- velocity and acceleration ---------------------------------------------------------------
+    def chain_jacobians(self, theta: np.ndarray) -> np.ndarray:
+        """d(theta_i)/dP for each chain (3x3x3): the inverse of each chain's tip Jacobian."""
+        return np.array([np.linalg.inv(c.tip_jacobian(th)) for c, th in zip(self.chains, theta)])
+
+    def drive_jacobian_from_theta(self, theta: np.ndarray) -> np.ndarray:
+        """d(theta_1)/dP (3x3): row i is chain i's driving angle rate per platform velocity."""
+        return self.chain_jacobians(theta)[:, 0, :]
+
+    def drive_jacobian(self, p) -> np.ndarray:
+        """d(theta_1)/dP (3x3, rad/m) at platform centre ``p``."""
+        return self.drive_jacobian_from_theta(self.inverse(p))
+
+    def velocities(self, theta: np.ndarray, p_dot) -> np.ndarray:
+        """Joint rates (3x3, rad/s) for platform velocity ``p_dot`` (m/s)."""
+        return np.einsum("ijk,k->ij", self.chain_jacobians(theta), np.asarray(p_dot, dtype=float))
+
+    def accelerations(self, theta: np.ndarray, theta_dot: np.ndarray, p_ddot) -> np.ndarray:
+        """Joint accelerations (3x3, rad/s^2): A_i theta_ddot + (dA_i/dt) theta_dot = P_ddot for each chain."""
+        out = np.empty((3, 3))
+        for i, (c, th, thd) in enumerate(zip(self.chains, theta, theta_dot)):
+            rhs = np.asarray(p_ddot, dtype=float) - c.tip_velocity_product(th, thd)
+            out[i] = np.linalg.solve(c.tip_jacobian(th), rhs)
+        return out
+
+    def joint_trajectory(self, p, p_dot, p_ddot):
+        """Joint angles, rates and accelerations (each 3x3) for a platform state."""
+        theta = self.inverse(p)
+        theta_dot = self.velocities(theta, p_dot)
+        return theta, theta_dot, self.accelerations(theta, theta_dot, p_ddot)
+
+    def check_trajectory(self, trajectory, times) -> None:
+        """Refuse a trajectory with an unreachable or near-singular point, naming the time and the point."""
+        for t in np.asarray(times, dtype=float):
+            p = trajectory.position(t)
+            try:
+                self.inverse(p)
+            except WorkspaceError as err:
+                raise WorkspaceError(f"trajectory at t = {t:.4g} s: {err}") from None

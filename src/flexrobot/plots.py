@@ -1,0 +1,38 @@
+"""Plots of results, paper style: torques in N m and per-axis deviation in mm against time in s."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+
+def plot_torques(results, path, title: str | None = None):
+    """The three drive torques against time (paper Figs. 6-8)."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i in range(3):
+        ax.plot(results.t_s, results.tau_Nm[:, i], label=f"chain {i + 1}")
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("drive torque τ (N·m)")
+    ax.set_title(title or "Drive torques")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_deviation(results, path, title: str | None = None):
+    """Platform-centre deviation p - p_d per axis (mm) against time."""
+    dev = results.deviation_mm
+    fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
+    for i, name in enumerate("XYZ"):
+        axes[i].plot(results.t_s, dev[:, i], lw=1.0)
+        axes[i].set_ylabel(f"{name} deviation (mm)")
+        axes[i].grid(True, alpha=0.3)
+    axes[-1].set_xlabel("time t (s)")
+    axes[0].set_title(title or "Platform deviation from the desired trajectory")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,129 @@
+"""The flexible driven link in a floating frame of reference (paper Eqs. 1-4; SPEC section 3).
+
+A point of the link's centreline at undeformed position x (m) along the link is, in global coordinates,
+
+    r = r_D + A(theta) (x_bar + N(x) q_f)              (paper Eq. 2, with u_0 = x_bar, u_f = N q_f)
+
+with A the floating frame (origin D, clamped there: the joint rotation theta_3 is a rigid coordinate),
+N the beam interpolation (:mod:`flexrobot.fem.beam`) and q_f = Psi eta the elastic coordinates: nodal
+DOFs (Psi = I, full FE) or Craig-Bampton coordinates (Psi from :func:`flexrobot.fem.modes.reduced_basis`).
+
+This module holds the link's constant description: quadrature points and weights, interpolation matrices
+in the reduced basis, stiffness and Rayleigh damping (which are constant in the floating frame), and the
+tip's interpolation for the Hooke joint. The rigid-elastic coupling integrals are evaluated per step by
+:mod:`flexrobot.system` from these arrays (Shabana, "Dynamics of Multibody Systems", 4th ed., ch. 5).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..fem.beam import BeamMesh, BeamSection
+
+
+@dataclass(frozen=True, eq=False)
+class FlexibleLinkModel:
+    """Precomputed floating-frame data of one driven link (identical for the three chains).
+
+    Attributes
+    ----------
+    x_m : (p,) undeformed positions of the quadrature points along the link
+    mass_weight_kg : (p,) rho A dx of each point
+    twist_weight_kg_m2 : (p,) rho J dx of each point (torsional rotary inertia of the sections)
+    transverse_rotary_inertia_kg_m2 : float
+        rho I L, the sections' rotary inertia about transverse axes (rigid-body part only: Euler-Bernoulli)
+    n_disp : (p, 3, n) displacement (body frame) per elastic coordinate at each point
+    n_twist : (p, n) torsion angle per elastic coordinate at each point
+    tip_disp : (3, n) tip displacement per elastic coordinate
+    tip_rot : (3, n) tip small rotation per elastic coordinate
+    stiffness : (n, n) K = Psi^T K_ff Psi (N/m, N m/rad)
+    damping : (n, n) C = alpha M + beta K (Rayleigh) in the same coordinates
+    mass : (n, n) Psi^T M_ff Psi
+    basis : (n_free, n) Psi (identity for full FE)
+    """
+
+    mesh: BeamMesh
+    basis: np.ndarray
+    x_m: np.ndarray
+    mass_weight_kg: np.ndarray
+    twist_weight_kg_m2: np.ndarray
+    transverse_rotary_inertia_kg_m2: float
+    n_disp: np.ndarray
+    n_twist: np.ndarray
+    tip_disp: np.ndarray
+    tip_rot: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    mass: np.ndarray
+
+    @property
+    def n_coordinates(self) -> int:
+        return self.basis.shape[1]
+
+    @property
+    def length_m(self) -> float:
+        return self.mesh.length_m
+
+    @classmethod
+    def from_config(cls, config) -> "FlexibleLinkModel":
+        """Build from ``config.driven_link``, ``config.fem`` (elements, modes) and ``config.damping``."""
+        link = config.driven_link
+        section = BeamSection.from_link(link)
+        mesh = BeamMesh(section, link.length_m, config.fem.elements)
+        k_ff = mesh.stiffness_matrix()
+        m_ff = mesh.mass_matrix()
+        if config.fem.modes > 0:
+            from ..fem.modes import reduced_basis
+
+            basis = reduced_basis(mesh, config.fem.modes)
+        else:
+            basis = np.eye(mesh.n_free_dofs)
+        x, wm, wt, nd, nt = mesh.quadrature()
+        tip = mesh.tip_dofs
+        k = basis.T @ k_ff @ basis
+        m = basis.T @ m_ff @ basis
+        k = 0.5 * (k + k.T)
+        m = 0.5 * (m + m.T)
+        c = config.damping.rayleigh_alpha_1_s * m + config.damping.rayleigh_beta_s * k
+        rotary = section.density_kg_m3 * section.second_moment_y_m4 * link.length_m
+        return cls(
+            mesh=mesh,
+            basis=basis,
+            x_m=x,
+            mass_weight_kg=wm,
+            twist_weight_kg_m2=wt,
+            transverse_rotary_inertia_kg_m2=rotary,
+            n_disp=np.einsum("pia,ab->pib", nd, basis),
+            n_twist=nt @ basis,
+            tip_disp=basis[tip][:3],
+            tip_rot=basis[tip][3:],
+            stiffness=k,
+            damping=c,
+            mass=m,
+        )
+
+
+def rigid_driven_link(config) -> FlexibleLinkModel:
+    """The driven link as a rigid body: the same quadrature, no elastic coordinates."""
+    if config.fem.elements < 1:
+        raise ConfigError("fem.elements must be >= 1")
+    full = FlexibleLinkModel.from_config(config.with_fem(modes=0))
+    n_points = len(full.x_m)
+    return FlexibleLinkModel(
+        mesh=full.mesh,
+        basis=np.zeros((full.mesh.n_free_dofs, 0)),
+        x_m=full.x_m,
+        mass_weight_kg=full.mass_weight_kg,
+        twist_weight_kg_m2=full.twist_weight_kg_m2,
+        transverse_rotary_inertia_kg_m2=full.transverse_rotary_inertia_kg_m2,
+        n_disp=np.zeros((n_points, 3, 0)),
+        n_twist=np.zeros((n_points, 0)),
+        tip_disp=np.zeros((3, 0)),
+        tip_rot=np.zeros((3, 0)),
+        stiffness=np.zeros((0, 0)),
+        damping=np.zeros((0, 0)),
+        mass=np.zeros((0, 0)),
+    )

@@ -1,0 +1,303 @@
+"""Forward dynamics of the robot: static equilibrium, consistent initial state, time integration.
+
+Two ways to drive the robot (issue 2):
+
+* prescribed drives (the paper's "inverse dynamics by setting the drive", SPEC section 3a): three
+  rheonomic constraints theta_i1 - theta_i1,d(t) = 0 are added; their multipliers are the drive torques
+  (tau_i = -lambda_i, since the constraint force on theta_i1 is -lambda_i and must equal the motor's);
+* given drive torques tau(t) (the plant of the closed loop): the drives are free and tau enters F.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import SimulationError
+from .integrators import GeneralizedAlpha, IntegratorState
+from .kinematics import Kinematics
+from .results import Results
+from .system import RobotModel
+
+
+class ConstrainedSystem:
+    """A :class:`RobotModel` with optional prescribed drives, in the form the integrator needs.
+
+    Parameters
+    ----------
+    model : RobotModel
+    drive : callable or None
+        ``drive(t) -> (theta1, theta1_dot, theta1_ddot)`` (3 each) for prescribed drives; None = free drives.
+    """
+
+    def __init__(self, model: RobotModel, drive=None):
+        self.model = model
+        self.drive = drive
+        self.n = model.n_coordinates
+        self.tangent_k, self.tangent_c = model.tangent_stiffness_damping()
+        self._drive_rows = np.zeros((3, self.n))
+        self._drive_rows[np.arange(3), model.drive_indices] = 1.0
+
+    @property
+    def n_constraints(self) -> int:
+        return self.model.n_closure + (3 if self.drive is not None else 0)
+
+    def residual_parts(self, q, v, t, tau=None):
+        return self.model.mass_matrix_and_forces(q, v, tau)
+
+    def constraints(self, q, t):
+        phi = self.model.constraints(q)
+        if self.drive is None:
+            return phi
+        return np.concatenate((phi, q[self.model.drive_indices] - self.drive(t)[0]))
+
+    def constraint_jacobian(self, q, t):
+        jac = self.model.constraint_jacobian(q)
+        if self.drive is None:
+            return jac
+        return np.vstack((jac, self._drive_rows))
+
+    def constraint_time_derivative(self, t):
+        """Phi_t (for the velocity constraint Phi_q q_dot + Phi_t = 0)."""
+        out = np.zeros(self.n_constraints)
+        if self.drive is not None:
+            out[-3:] = -self.drive(t)[1]
+        return out
+
+    def constraint_acceleration_rhs(self, q, v, t, eps: float = 1e-6):
+        """gamma with Phi_q q_ddot = gamma: -(Phi_q q_dot)_q q_dot - Phi_tt (central difference along q_dot)."""
+        speed = np.linalg.norm(v)
+        out = np.zeros(self.n_constraints)
+        if speed > 0.0:
+            hstep = eps / speed
+            jp = self.constraint_jacobian(q + hstep * v, t)
+            jm = self.constraint_jacobian(q - hstep * v, t)
+            out -= (jp - jm) @ v / (2.0 * hstep)
+        if self.drive is not None:
+            out[-3:] += self.drive(t)[2]
+        return out
+
+    def drive_torques(self, lam) -> np.ndarray:
+        """Drive torques (N m) from the multipliers of the prescribed drives."""
+        return -lam[-3:]
+
+
+def static_equilibrium(system: ConstrainedSystem, q0, t0: float = 0.0, tau=None, tol: float = 1e-11,
+                       max_iter: int = 50):
+    """Static equilibrium near ``q0``: F(q, 0) + B tau = Phi_q^T lambda, Phi(q, t0) = 0 (Newton).
+
+    The drives are held by their constraints (prescribed system) or by ``tau``. Returns (q, lambda).
+    """
+    n, m = system.n, system.n_constraints
+    q = np.array(q0, dtype=float)
+    lam = np.zeros(m)
+    zero = np.zeros(n)
+
+    def residual(qq, ll):
+        _, force = system.residual_parts(qq, zero, t0, tau)
+        return np.concatenate((system.constraint_jacobian(qq, t0).T @ ll - force, system.constraints(qq, t0)))
+
+    scale = 1e-7
+    for _ in range(max_iter):
+        res = residual(q, lam)
+        jac = np.zeros((n + m, n + m))
+        for j in range(n):
+            dq = np.zeros(n)
+            dq[j] = scale
+            jac[:, j] = (residual(q + dq, lam) - residual(q - dq, lam)) / (2 * scale)
+        jac[:n, n:] = system.constraint_jacobian(q, t0).T
+        jac[n:, n:] = 0.0
+        step = np.linalg.solve(jac, -res)
+        q += step[:n]
+        lam += step[n:]
+        if np.max(np.abs(step[:n])) < tol:
+            return q, lam
+    raise SimulationError(f"static equilibrium did not converge at t = {t0} s (last step {np.max(np.abs(step)):.3g})")
+
+
+def consistent_state(system: ConstrainedSystem, q, v_guess, t, tau=None):
+    """Project ``v_guess`` onto the velocity constraints (mass metric) and solve for q_ddot and lambda."""
+    mass, force = system.residual_parts(q, v_guess, t, tau)
+    phi_q = system.constraint_jacobian(q, t)
+    n, m = system.n, system.n_constraints
+    kkt = np.zeros((n + m, n + m))
+    kkt[:n, :n] = mass
+    kkt[:n, n:] = phi_q.T
+    kkt[n:, :n] = phi_q
+    rhs = np.concatenate((np.zeros(n), -system.constraint_time_derivative(t) - phi_q @ v_guess))
+    v = v_guess + np.linalg.solve(kkt, rhs)[:n]
+    mass, force = system.residual_parts(q, v, t, tau)
+    rhs = np.concatenate((force, system.constraint_acceleration_rhs(q, v, t)))
+    sol = np.linalg.solve(kkt, rhs)
+    return v, sol[:n], sol[n:]
+
+
+@dataclass
+class RunOptions:
+    """Numerical settings of a run."""
+
+    step_s: float = 1e-3
+    rho_inf: float = 0.8
+    output_every: int = 1
+    progress: bool = False
+    max_constraint_error_m: float = 1e-6
+    extra: dict = field(default_factory=dict)
+
+
+def _rigid_state(kin: Kinematics, model: RobotModel, trajectory, t):
+    p, pd, pdd = trajectory.state(t)
+    theta, theta_dot, _ = kin.joint_trajectory(p, pd, pdd)
+    q = model.rigid_coordinates(theta, p)
+    v = model.rigid_coordinates(theta_dot, pd)
+    return q, v
+
+
+class PrescribedDriveRun:
+    """Integrate the robot with its drives following the rigid IK of ``trajectory``.
+
+    Parameters
+    ----------
+    config : RobotConfig
+    trajectory : Trajectory
+    rigid : bool
+        Rigid driven links.
+    options : RunOptions
+    """
+
+    def __init__(self, config, trajectory, rigid: bool = False, options: RunOptions | None = None):
+        self.config = config
+        self.trajectory = trajectory
+        self.options = options or RunOptions()
+        self.kin = Kinematics(config)
+        self.model = RobotModel.from_config(config, rigid=rigid)
+
+        def drive(t):
+            p, pd, pdd = trajectory.state(t)
+            th, thd, thdd = self.kin.joint_trajectory(p, pd, pdd)
+            return th[:, 0], thd[:, 0], thdd[:, 0]
+
+        self.system = ConstrainedSystem(self.model, drive)
+
+    def initial_state(self, t0: float = 0.0) -> IntegratorState:
+        """Static equilibrium at the trajectory's first point (with its elastic sag), velocity projected."""
+        q, v = _rigid_state(self.kin, self.model, self.trajectory, t0)
+        q, _ = static_equilibrium(self.system, q, t0)
+        v, acc, lam = consistent_state(self.system, q, v, t0)
+        return IntegratorState(t=t0, q=q, v=v, acc=acc, a=acc.copy(), lam=lam)
+
+    def run(self, t_end_s: float) -> Results:
+        """Integrate to ``t_end_s``; on divergence raise SimulationError with the results so far."""
+        opts = self.options
+        self.kin.check_trajectory(self.trajectory, np.arange(0.0, t_end_s + 1e-12, 0.01))
+        integ = GeneralizedAlpha(self.system, opts.step_s, rho_inf=opts.rho_inf)
+        wall0 = time.perf_counter()
+        state = self.initial_state(0.0)
+        n_steps = int(round(t_end_s / opts.step_s))
+        log = _Log(self.model, self.trajectory)
+        log.record(state, self.system.drive_torques(state.lam))
+        bar = _progress(n_steps, opts.progress, "dynamics")
+        status = "ok"
+        try:
+            for k in range(n_steps):
+                state = integ.step(state)
+                if (k + 1) % opts.output_every == 0:
+                    log.record(state, self.system.drive_torques(state.lam))
+                bar.update(1)
+                err = np.max(np.abs(self.model.constraints(state.q)))
+                if not err < opts.max_constraint_error_m:
+                    raise SimulationError(f"t = {state.t:.6g} s: constraint error {err:.3g} m exceeds "
+                                          f"{opts.max_constraint_error_m:g} m")
+        except SimulationError as err:
+            status = f"diverged: {err}"
+            res = log.results(self._info(integ, wall0, k, status))
+            raise SimulationError(str(err), partial=res) from None
+        finally:
+            bar.close()
+        return log.results(self._info(integ, wall0, n_steps, status))
+
+    def _info(self, integ, wall0, steps, status):
+        return {
+            "engine": "flexrobot",
+            "mode": "prescribed-drives",
+            "config": self.config.name,
+            "trajectory": getattr(self.trajectory, "name", "custom"),
+            "load_factor": self.config.payload.load_factor,
+            "rigid": self.model.rigid,
+            "elements": None if self.model.rigid else self.config.fem.elements,
+            "modes": None if self.model.rigid else self.config.fem.modes,
+            "step_s": integ.h,
+            "rho_inf": integ.p.rho_inf,
+            "steps": int(steps),
+            "newton_iterations": int(integ.iterations),
+            "wall_s": time.perf_counter() - wall0,
+            "status": status,
+        }
+
+
+class _Log:
+    """Collects output samples."""
+
+    def __init__(self, model, trajectory):
+        self.model, self.trajectory = model, trajectory
+        self.t, self.tau, self.p, self.pd, self.cerr, self.tip = [], [], [], [], [], []
+
+    def record(self, state, tau):
+        self.t.append(state.t)
+        self.tau.append(np.array(tau, dtype=float))
+        self.p.append(state.q[self.model.platform_slice].copy())
+        self.pd.append(self.trajectory.position(state.t))
+        self.cerr.append(float(np.max(np.abs(self.model.constraints(state.q)))))
+        self.tip.append(np.linalg.norm(self.model.tip_deflection(state.q), axis=1))
+
+    def results(self, info) -> Results:
+        tip = np.array(self.tip).reshape(-1, 3)
+        extra = {"constraint_error_m": np.array(self.cerr)}
+        for i in range(3):
+            extra[f"tip_deflection{i + 1}_m"] = tip[:, i]
+        return Results(np.array(self.t), np.array(self.tau).reshape(-1, 3), np.array(self.p).reshape(-1, 3),
+                       np.array(self.pd).reshape(-1, 3), info=info, extra=extra)
+
+
+class _NoBar:
+    def update(self, n):
+        pass
+
+    def close(self):
+        pass
+
+
+def _progress(total, enabled, desc):
+    if not enabled:
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="step", leave=False)
+
+
+def linearized_modes(system: ConstrainedSystem, q, lam, t: float = 0.0, eps: float = 1e-7):
+    """Natural frequencies (Hz) of the constrained system linearised about an equilibrium (q, lambda).
+
+    K_t = d(Phi_q^T lambda - F)/dq by central differences, restricted with M to the null space of Phi_q
+    (the motions the joints and drives allow).
+    """
+    import scipy.linalg as sla
+
+    n = system.n
+    zero = np.zeros(n)
+
+    def g(qq):
+        _, force = system.residual_parts(qq, zero, t)
+        return system.constraint_jacobian(qq, t).T @ lam - force
+
+    k = np.zeros((n, n))
+    for j in range(n):
+        dq = np.zeros(n)
+        dq[j] = eps
+        k[:, j] = (g(q + dq) - g(q - dq)) / (2 * eps)
+    mass, _ = system.residual_parts(q, zero, t)
+    z = sla.null_space(system.constraint_jacobian(q, t))
+    kz = z.T @ k @ z
+    w2 = sla.eigh(0.5 * (kz + kz.T), z.T @ mass @ z, eigvals_only=True)
+    return np.sqrt(np.clip(w2, 0.0, None)) / (2 * np.pi)

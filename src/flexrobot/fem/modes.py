@@ -1,0 +1,186 @@
+"""Natural modes of a clamped-free beam and its Craig-Bampton reduction basis.
+
+The natural frequencies solve the generalized symmetric eigenproblem K phi = omega^2 M phi of the
+free DOFs (``scipy.linalg.eigh``), f = omega / (2 pi) in Hz. Each mode is classified by where its
+kinetic energy phi^T M phi lies among the DOF kinds of the nodes: u_x -> axial, theta_x -> torsion,
+u_y, u_z, theta_y, theta_z -> bending.
+
+The Craig-Bampton basis (Craig and Bampton, "Coupling of substructures for dynamic analyses",
+AIAA J. 6(7), 1968, 1313-1319) is
+
+    q = T [q_b; eta],   T = [[Psi_ib, Phi_ik],
+                             [I_bb,   0     ]]
+
+with the static constraint modes Psi_ib = -K_ii^{-1} K_ib (interior DOFs i condensed for a unit
+displacement of each interface DOF b) and the first k fixed-interface normal modes Phi_ik
+(K_ii phi = omega^2 M_ii phi with q_b = 0), mass-normalised (Phi^T M_ii Phi = I).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from ..errors import ConfigError
+from .beam import DOFS_PER_NODE, BeamMesh, BeamSection
+
+#: DOF kind of each of a node's 6 DOFs [u_x, u_y, u_z, theta_x, theta_y, theta_z].
+DOF_KINDS = ("axial", "bending", "bending", "torsion", "bending", "bending")
+
+
+def grouped_frequencies(K: np.ndarray, M: np.ndarray, basis: np.ndarray | None = None) -> dict:
+    """Natural frequencies (Hz) of (K, M), grouped as bending / axial / torsion.
+
+    Parameters
+    ----------
+    K, M : ndarray (n, n)
+        Stiffness (N/m, N m/rad) and mass (kg, kg m^2) of the free DOFs, node-major with 6 DOFs per
+        node in the order of :data:`flexrobot.fem.beam.DOF_NAMES`.
+    basis : ndarray (n, r), optional
+        Reduction basis T; then the eigenproblem is T^T K T eta = omega^2 T^T M T eta and the modes
+        are classified by their full-DOF shapes phi = T eta.
+
+    Returns
+    -------
+    dict
+        ``{"bending_hz": [...], "axial_hz": [...], "torsion_hz": [...]}``, each ascending; both bending
+        planes are in the one list. A mode belongs to the kind that holds the largest share of its
+        kinetic energy, sum over DOFs j of kind g of phi_j (M phi)_j.
+    """
+    if basis is None:
+        basis = np.eye(K.shape[0])
+    k_r = basis.T @ K @ basis
+    m_r = basis.T @ M @ basis
+    omega2, eta = scipy.linalg.eigh(k_r, m_r)
+    shapes = basis @ eta
+    energy_per_dof = shapes * (M @ shapes)  # (n, modes), columns sum to 1 (mass-normalised)
+    kinds = np.array([DOF_KINDS[j % DOFS_PER_NODE] for j in range(K.shape[0])])
+    out = {"bending_hz": [], "axial_hz": [], "torsion_hz": []}
+    names = ("bending", "axial", "torsion")
+    for mode in range(len(omega2)):
+        shares = [energy_per_dof[kinds == name, mode].sum() for name in names]
+        f_hz = float(np.sqrt(max(omega2[mode], 0.0)) / (2.0 * np.pi))
+        out[names[int(np.argmax(shares))] + "_hz"].append(f_hz)
+    return out
+
+
+def cantilever_modes(mesh: BeamMesh) -> dict:
+    """Natural frequencies (Hz) of the clamped-free beam ``mesh``, grouped by kind.
+
+    Solves K_ff phi = omega^2 M_ff phi (consistent mass, :meth:`BeamMesh.mass_matrix`).
+    For comparison, Euler-Bernoulli theory gives f_n = (beta_n L)^2 / (2 pi L^2) sqrt(E I / (rho A))
+    with beta_n L = 1.875104, 4.694091, 7.854757, ... for bending, f_n = (2n - 1) / (4 L) sqrt(E / rho)
+    for axial and f_n = (2n - 1) / (4 L) sqrt(G / rho) for torsion of a circular section.
+
+    Returns
+    -------
+    dict
+        See :func:`grouped_frequencies`.
+    """
+    return grouped_frequencies(mesh.stiffness_matrix(), mesh.mass_matrix())
+
+
+def link_mesh(config, n_elements: int | None = None) -> BeamMesh:
+    """The clamped-free mesh of the driven link of a :class:`~flexrobot.config.RobotConfig`.
+
+    ``n_elements`` defaults to ``config.fem.elements``.
+    """
+    if n_elements is None:
+        n_elements = config.fem.elements
+    if isinstance(n_elements, bool) or int(n_elements) != n_elements or n_elements < 1:
+        raise ConfigError(f"n_elements = {n_elements!r}: must be an integer >= 1")
+    link = config.driven_link
+    return BeamMesh(BeamSection.from_link(link), link.length_m, int(n_elements))
+
+
+def link_modes(config, n_elements: int | None = None) -> dict:
+    """Clamped-free natural frequencies (Hz) of the driven link of ``config``, grouped by kind.
+
+    Parameters
+    ----------
+    config : RobotConfig
+        E.g. :func:`flexrobot.config.default_config`.
+    n_elements : int, optional
+        Number of beam elements; ``config.fem.elements`` if not given.
+
+    Returns
+    -------
+    dict
+        See :func:`grouped_frequencies`.
+    """
+    return cantilever_modes(link_mesh(config, n_elements))
+
+
+def craig_bampton_basis(K: np.ndarray, M: np.ndarray, interface_dofs, n_modes: int) -> np.ndarray:
+    """Craig-Bampton reduction basis T, columns [constraint modes, fixed-interface normal modes].
+
+    Parameters
+    ----------
+    K, M : ndarray (n, n)
+        Stiffness and mass of the (already clamped) free DOFs.
+    interface_dofs : slice or sequence of int
+        The b interface DOFs (e.g. :attr:`BeamMesh.tip_dofs`).
+    n_modes : int
+        Number k >= 0 of fixed-interface normal modes to keep (at most the number of interior DOFs).
+
+    Returns
+    -------
+    ndarray (n, b + k)
+        Column j < b is the static constraint mode of interface DOF j: 1 on that DOF, 0 on the other
+        interface DOFs and Psi_ib = -K_ii^{-1} K_ib on the interior. Columns b.. are the lowest
+        fixed-interface modes (zero on the interface), with Phi^T M_ii Phi = I.
+
+    Raises
+    ------
+    ConfigError
+        If ``n_modes`` is negative, not an integer, or more than the number of interior DOFs.
+    """
+    n = K.shape[0]
+    b = np.arange(n)[interface_dofs] if isinstance(interface_dofs, slice) else np.asarray(interface_dofs, int)
+    interior = np.setdiff1d(np.arange(n), b)
+    n_interior = len(interior)
+    if isinstance(n_modes, bool) or int(n_modes) != n_modes:
+        raise ConfigError(f"n_modes = {n_modes!r}: expected an integer")
+    n_modes = int(n_modes)
+    if n_modes < 0:
+        raise ConfigError(f"n_modes = {n_modes}: must be >= 0")
+    if n_modes > n_interior:
+        raise ConfigError(
+            f"n_modes = {n_modes}: more than the {n_interior} interior DOFs of the mesh "
+            f"(use more elements or fewer modes)"
+        )
+    basis = np.zeros((n, len(b) + n_modes))
+    basis[b, np.arange(len(b))] = 1.0
+    if n_interior:
+        k_ii = K[np.ix_(interior, interior)]
+        k_ib = K[np.ix_(interior, b)]
+        basis[np.ix_(interior, np.arange(len(b)))] = -scipy.linalg.solve(k_ii, k_ib, assume_a="pos")
+    if n_modes:
+        _, phi = scipy.linalg.eigh(
+            K[np.ix_(interior, interior)], M[np.ix_(interior, interior)], subset_by_index=[0, n_modes - 1]
+        )
+        basis[np.ix_(interior, len(b) + np.arange(n_modes))] = phi
+    return basis
+
+
+def reduced_basis(mesh: BeamMesh, n_modes: int) -> np.ndarray:
+    """Craig-Bampton basis of a clamped-free ``mesh`` with the tip node's 6 DOFs as interface.
+
+    ``n_modes = 0`` gives pure static (Guyan) condensation onto the tip: 6 columns.
+
+    Returns
+    -------
+    ndarray (mesh.n_free_dofs, 6 + n_modes)
+        See :func:`craig_bampton_basis`.
+    """
+    return craig_bampton_basis(mesh.stiffness_matrix(), mesh.mass_matrix(), mesh.tip_dofs, n_modes)
+
+
+__all__ = [
+    "grouped_frequencies",
+    "cantilever_modes",
+    "link_mesh",
+    "link_modes",
+    "craig_bampton_basis",
+    "reduced_basis",
+]

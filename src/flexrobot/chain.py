@@ -20,6 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of 3-vectors (faster than np.cross for single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def skew(v: np.ndarray) -> np.ndarray:
     """Cross-product matrix: skew(a) @ b = a x b."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
@@ -73,7 +78,7 @@ class ChainGeometry:
     def driven_frame(self, theta: np.ndarray) -> np.ndarray:
         """Rotation matrix of the driven link's floating frame, columns [d, e2 x d, e2]."""
         _, e2, _, d = self.directions(theta)
-        return np.column_stack((d, np.cross(e2, d), e2))
+        return np.column_stack((d, cross(e2, d), e2))
 
     def joint_points(self, theta: np.ndarray):
         """Points A, C, D and the undeformed tip B of the chain (m)."""
@@ -88,7 +93,7 @@ class ChainGeometry:
         e1, e2, _, d = self.directions(theta)
         t = self.t
         r2 = self.l2_m * e2 + self.l3_m * d
-        return np.column_stack((np.cross(t, self.l1_m * e1 + r2), np.cross(t, r2), np.cross(e2, self.l3_m * d)))
+        return np.column_stack((cross(t, self.l1_m * e1 + r2), cross(t, r2), cross(e2, self.l3_m * d)))
 
     def tip_velocity_product(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
         """Velocity-product part of the tip acceleration, (d/dt dB/dtheta) theta_dot (m/s^2)."""
@@ -100,7 +105,7 @@ class ChainGeometry:
         alpha_vp = w3 * wb * n0
         rd = self.l3_m * d
         a_d = -self.l1_m * w1 * w1 * e1 - self.l2_m * wb * wb * e2
-        return a_d + np.cross(alpha_vp, rd) + np.cross(omega, np.cross(omega, rd))
+        return a_d + cross(alpha_vp, rd) + cross(omega, cross(omega, rd))
 
 
 def chains_from_config(config) -> tuple[ChainGeometry, ChainGeometry, ChainGeometry]:

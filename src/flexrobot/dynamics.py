@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import SimulationError
+from .errors import SimulationError, WorkspaceError
 from .integrators import GeneralizedAlpha, IntegratorState
 from .kinematics import Kinematics
 from .results import Results
@@ -84,37 +84,62 @@ class ConstrainedSystem:
         return -lam[-3:]
 
 
-def static_equilibrium(system: ConstrainedSystem, q0, t0: float = 0.0, tau=None, tol: float = 1e-11,
-                       max_iter: int = 50):
-    """Static equilibrium near ``q0``: F(q, 0) + B tau = Phi_q^T lambda, Phi(q, t0) = 0 (Newton).
+def static_equilibrium(system: ConstrainedSystem, q0, t0: float = 0.0, tol: float = 1e-12, max_iter: int = 100):
+    """Static equilibrium near ``q0`` with the drives held: F(q, 0) = Phi_q^T lambda, Phi(q, t0) = 0.
 
-    The drives are held by their constraints (prescribed system) or by ``tau``. Returns (q, lambda).
+    Newton iteration with the constant matrix [K_t, Phi_q^T; Phi_q, 0] (K_t: the links' elastic stiffness;
+    the small geometric and gravity stiffness is left out, so convergence is linear and fast). Returns
+    (q, lambda); the drive torques that hold the robot are ``system.drive_torques(lambda)``.
     """
+    if system.drive is None:
+        raise ValueError("static_equilibrium needs a system whose drives are held (prescribed drives)")
     n, m = system.n, system.n_constraints
     q = np.array(q0, dtype=float)
     lam = np.zeros(m)
     zero = np.zeros(n)
-
-    def residual(qq, ll):
-        _, force = system.residual_parts(qq, zero, t0, tau)
-        return np.concatenate((system.constraint_jacobian(qq, t0).T @ ll - force, system.constraints(qq, t0)))
-
-    scale = 1e-7
+    kkt = np.zeros((n + m, n + m))
+    kkt[:n, :n] = system.tangent_k
     for _ in range(max_iter):
-        res = residual(q, lam)
-        jac = np.zeros((n + m, n + m))
-        for j in range(n):
-            dq = np.zeros(n)
-            dq[j] = scale
-            jac[:, j] = (residual(q + dq, lam) - residual(q - dq, lam)) / (2 * scale)
-        jac[:n, n:] = system.constraint_jacobian(q, t0).T
-        jac[n:, n:] = 0.0
-        step = np.linalg.solve(jac, -res)
+        _, force = system.residual_parts(q, zero, t0)
+        phi_q = system.constraint_jacobian(q, t0)
+        res = np.concatenate((phi_q.T @ lam - force, system.constraints(q, t0)))
+        kkt[:n, n:] = phi_q.T
+        kkt[n:, :n] = phi_q
+        step = np.linalg.solve(kkt, -res)
         q += step[:n]
         lam += step[n:]
+        if not np.all(np.isfinite(step)):
+            break
         if np.max(np.abs(step[:n])) < tol:
             return q, lam
     raise SimulationError(f"static equilibrium did not converge at t = {t0} s (last step {np.max(np.abs(step)):.3g})")
+
+
+class DriveTable:
+    """Drive angles, rates and accelerations (rad, rad/s, rad/s^2) from the rigid IK of a trajectory,
+    tabulated on the time grid t_k = k h (checks every point against the workspace first).
+    """
+
+    def __init__(self, kinematics: Kinematics, trajectory, step_s: float, t_end_s: float):
+        self.kin, self.trajectory, self.h = kinematics, trajectory, step_s
+        n = int(round(t_end_s / step_s)) + 1
+        self.table = np.empty((n, 3, 3))
+        for k in range(n):
+            self.table[k] = self._evaluate(k * step_s)
+
+    def _evaluate(self, t):
+        p, pd, pdd = self.trajectory.state(t)
+        try:
+            th, thd, thdd = self.kin.joint_trajectory(p, pd, pdd)
+        except WorkspaceError as err:
+            raise WorkspaceError(f"trajectory at t = {t:.4g} s: {err}") from None
+        return np.array([th[:, 0], thd[:, 0], thdd[:, 0]])
+
+    def __call__(self, t):
+        k = int(round(t / self.h))
+        if 0 <= k < len(self.table) and abs(t - k * self.h) < 1e-9 * max(1.0, abs(t)):
+            return self.table[k]
+        return self._evaluate(t)
 
 
 def consistent_state(system: ConstrainedSystem, q, v_guess, t, tau=None):
@@ -166,19 +191,15 @@ class PrescribedDriveRun:
     options : RunOptions
     """
 
-    def __init__(self, config, trajectory, rigid: bool = False, options: RunOptions | None = None):
+    def __init__(self, config, trajectory, t_end_s: float, rigid: bool = False, options: RunOptions | None = None):
         self.config = config
         self.trajectory = trajectory
+        self.t_end_s = float(t_end_s)
         self.options = options or RunOptions()
         self.kin = Kinematics(config)
         self.model = RobotModel.from_config(config, rigid=rigid)
-
-        def drive(t):
-            p, pd, pdd = trajectory.state(t)
-            th, thd, thdd = self.kin.joint_trajectory(p, pd, pdd)
-            return th[:, 0], thd[:, 0], thdd[:, 0]
-
-        self.system = ConstrainedSystem(self.model, drive)
+        self.drive = DriveTable(self.kin, trajectory, self.options.step_s, self.t_end_s)
+        self.system = ConstrainedSystem(self.model, self.drive)
 
     def initial_state(self, t0: float = 0.0) -> IntegratorState:
         """Static equilibrium at the trajectory's first point (with its elastic sag), velocity projected."""
@@ -187,10 +208,10 @@ class PrescribedDriveRun:
         v, acc, lam = consistent_state(self.system, q, v, t0)
         return IntegratorState(t=t0, q=q, v=v, acc=acc, a=acc.copy(), lam=lam)
 
-    def run(self, t_end_s: float) -> Results:
+    def run(self) -> Results:
         """Integrate to ``t_end_s``; on divergence raise SimulationError with the results so far."""
         opts = self.options
-        self.kin.check_trajectory(self.trajectory, np.arange(0.0, t_end_s + 1e-12, 0.01))
+        t_end_s = self.t_end_s
         integ = GeneralizedAlpha(self.system, opts.step_s, rho_inf=opts.rho_inf)
         wall0 = time.perf_counter()
         state = self.initial_state(0.0)

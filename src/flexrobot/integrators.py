@@ -119,7 +119,7 @@ class GeneralizedAlpha:
             sol = sla.lu_solve(lu, rhs, check_finite=False)
             dq = sol[:n]
             q1 += dq
-            v1 += (self.gamma_p / self.beta_p) * dq
+            v1 += self.gamma_p * dq
             acc1 += self.beta_p * dq
             lam += self.beta_p * sol[n:]
             self.iterations += 1

@@ -27,7 +27,7 @@ import numpy as np
 from .bodies.flexible_link import FlexibleLinkModel, rigid_driven_link
 from .bodies.platform import PlatformModel, cardan_rate_matrix, cardan_rotation
 from .bodies.rigid_link import RodModel
-from .chain import chains_from_config, skew
+from .chain import chains_from_config
 
 CLOSURE_PER_CHAIN = 4
 
@@ -37,6 +37,15 @@ def _cross(a, b):
     return np.stack((a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
                      a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
                      a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]), axis=-1)
+
+
+def _skew_rows(v):
+    """Cross-product matrices of each row of v (k, 3) -> (k, 3, 3)."""
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -294,27 +303,30 @@ class RobotModel:
         alpha = q[self.rotation_slice]
         rot = cardan_rotation(alpha)
         rg = rot @ cardan_rate_matrix(alpha)  # global angular velocity per alpha_dot
-        out = np.zeros((self.n_closure, n))
         t = self.tangential
-        for i in range(3):
-            row = CLOSURE_PER_CHAIN * i
-            col = i * nc
-            tip = dpt[i] + rho_tip[i]
-            out[row:row + 3, col] = np.cross(t[i], tip - self.base[i])
-            out[row:row + 3, col + 1] = np.cross(t[i], tip - c[i])
-            out[row:row + 3, col + 2] = np.cross(e2[i], rho_tip[i])
-            a5 = rot @ t[i]
-            out[row + 3, col] = np.cross(t[i], a4[i]) @ a5
-            out[row + 3, col + 1] = out[row + 3, col]
-            out[row + 3, col + 2] = np.cross(e2[i], a4[i]) @ a5
-            if ne:
-                out[row:row + 3, col + 3:col + nc] = frame[i] @ self.link.tip_disp
-                fa5 = frame[i].T @ a5
-                out[row + 3, col + 3:col + nc] = fa5[0] * self.link.tip_rot[1] - fa5[1] * self.link.tip_rot[0]
-            out[row:row + 3, self.platform_slice] = -np.eye(3)
-            out[row:row + 3, self.rotation_slice] = skew(rot @ self.attach[i]) @ rg
-            out[row + 3, self.rotation_slice] = np.cross(a5, a4[i]) @ rg
-        return out
+        tip = dpt + rho_tip
+        a5 = t @ rot.T
+        attach = self.attach @ rot.T
+        out = np.zeros((3, CLOSURE_PER_CHAIN, n))
+        rows = np.arange(3)
+        cols = rows * nc
+        out[rows, :3, cols] = _cross(t, tip - self.base)
+        out[rows, :3, cols + 1] = _cross(t, tip - c)
+        out[rows, :3, cols + 2] = _cross(e2, rho_tip)
+        hooke_beta = np.einsum("ci,ci->c", _cross(t, a4), a5)
+        out[rows, 3, cols] = hooke_beta
+        out[rows, 3, cols + 1] = hooke_beta
+        out[rows, 3, cols + 2] = np.einsum("ci,ci->c", _cross(e2, a4), a5)
+        if ne:
+            fa5 = np.einsum("cij,ci->cj", frame, a5)
+            for i in range(3):
+                out[i, :3, cols[i] + 3:cols[i] + nc] = frame[i] @ self.link.tip_disp
+                out[i, 3, cols[i] + 3:cols[i] + nc] = fa5[i, 0] * self.link.tip_rot[1] - fa5[i, 1] * self.link.tip_rot[0]
+        out[:, :3, self.platform_slice] = -np.eye(3)
+        # d(R r)/d alpha = -skew(R r) R G, so the gap's derivative is +skew(R r) R G
+        out[:, :3, self.rotation_slice] = np.einsum("cij,jk->cik", _skew_rows(attach), rg)
+        out[:, 3, self.rotation_slice] = _cross(a5, a4) @ rg
+        return out.reshape(self.n_closure, n)
 
     # -- energy and outputs -----------------------------------------------------------------------
     def energy(self, q, v) -> dict:

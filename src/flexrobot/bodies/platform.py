@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..chain import cross
+
 
 def cardan_rotation(alpha: np.ndarray) -> np.ndarray:
     """R = R_x(a) R_y(b) R_z(c)."""
@@ -71,7 +73,7 @@ class PlatformModel:
         jw = self.inertia_kg_m2 @ w
         out = np.empty(6)
         out[:3] = self.mass_kg * gravity
-        out[3:] = -g.T @ (self.inertia_kg_m2 @ cardan_rate_product(alpha, alpha_dot) + np.cross(w, jw))
+        out[3:] = -g.T @ (self.inertia_kg_m2 @ cardan_rate_product(alpha, alpha_dot) + cross(w, jw))
         return out
 
     def kinetic_energy(self, p_dot, alpha, alpha_dot) -> float:

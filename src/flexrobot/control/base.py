@@ -1,0 +1,218 @@
+"""Interfaces of the controller library: reference, nominal model, measurement, controller (paper Section 4).
+
+Conventions used by every controller
+------------------------------------
+* Control is in the drive coordinates theta_1 (the three actuated angles, rad), the coordinates of the
+  paper's sliding surface (Eqs. 15-16). Torques are the drive torques tau_i (N m) about +t_i (SPEC 1).
+* The tracking error is e = theta_1 - theta_1d (paper Eq. 15, rad) and e_dot = theta_1_dot - theta_1d_dot.
+* With ``measurement="platform"`` the error is the platform-centre error mapped into drive coordinates by
+  the drive Jacobian at the desired point, e = J(P_d) (P - P_d), e_dot = J(P_d) (P_dot - P_d_dot),
+  J = d(theta_1)/dP (rad/m). The gains keep their drive-space units; the encoders are still used for
+  what needs the robot's configuration (the nominal inertia M0(theta_1), the model's h0).
+
+A measurement is a dict::
+
+    {"t_s": float, "theta1_rad": (3,), "theta1_dot_rad_s": (3,),
+     "platform_m": (3,), "platform_dot_m_s": (3,)}   # the last two only if uses_platform_measurement
+
+A controller is called once per control period (zero-order hold) and never sees plant internals.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from typing import Protocol
+
+import numpy as np
+
+from ..errors import FlexrobotError
+
+#: How a controller forms its tracking error (see the module docstring).
+MEASUREMENTS = ("encoders", "platform")
+
+#: Time resolution of the reference cache (s): calls at t and t + 1e-13 share an entry.
+_TIME_KEY_DECIMALS = 12
+
+
+class NominalModel(Protocol):
+    """The controller's model of the robot in drive coordinates (the paper's M0, C0, K0, G0, Eq. 12).
+
+    The project's implementation is ``flexrobot.inverse_dynamics.RigidModel(config)``.
+    """
+
+    def torques(self, theta1: np.ndarray, theta1_dot: np.ndarray, theta1_ddot: np.ndarray) -> np.ndarray:
+        """Inverse dynamics: the drive torques (3,), N m, that move the nominal robot as given."""
+
+    def mass_matrix(self, theta1: np.ndarray) -> np.ndarray:
+        """Reduced inertia (3, 3), kg m^2, in drive coordinates: tau = M0 theta1_ddot + h0(theta1, theta1_dot)."""
+
+
+class Reference:
+    """The desired motion, in task space (platform centre) and in drive coordinates.
+
+    Parameters
+    ----------
+    kinematics : flexrobot.kinematics.Kinematics
+        Rigid-mechanism kinematics (IK, Jacobians).
+    trajectory : flexrobot.trajectories.Trajectory
+        Desired platform-centre trajectory with ``state(t) -> (p, p_dot, p_ddot)``.
+
+    Notes
+    -----
+    Results are cached per time (rounded to 1e-12 s), so several controllers or a feedforward table
+    that share one reference compute the inverse kinematics once per instant.
+    """
+
+    def __init__(self, kinematics, trajectory, cache_size: int = 65536):
+        self.kinematics = kinematics
+        self.trajectory = trajectory
+        self._state = lru_cache(maxsize=cache_size)(self._state_uncached)
+
+    def _state_uncached(self, t_key: float):
+        p, p_dot, p_ddot = (np.asarray(a, dtype=float) for a in self.trajectory.state(t_key))
+        theta, theta_dot, theta_ddot = self.kinematics.joint_trajectory(p, p_dot, p_ddot)
+        jac = self.kinematics.drive_jacobian_from_theta(theta)
+        joint = (theta[:, 0].copy(), theta_dot[:, 0].copy(), theta_ddot[:, 0].copy())
+        for a in joint + (p, p_dot, p_ddot, jac):
+            a.setflags(write=False)
+        return joint, (p, p_dot, p_ddot), jac
+
+    def _lookup(self, t_s: float):
+        return self._state(round(float(t_s), _TIME_KEY_DECIMALS))
+
+    def joint(self, t_s: float):
+        """Desired drive angles, rates, accelerations (each (3,), rad, rad/s, rad/s^2) at ``t_s``."""
+        return self._lookup(t_s)[0]
+
+    def task(self, t_s: float):
+        """Desired platform centre, velocity, acceleration (each (3,), m, m/s, m/s^2) at ``t_s``."""
+        return self._lookup(t_s)[1]
+
+    def drive_jacobian(self, t_s: float) -> np.ndarray:
+        """d(theta_1)/dP (3, 3), rad/m, at the desired platform centre at ``t_s``."""
+        return self._lookup(t_s)[2]
+
+
+def check_rate(control_rate_hz) -> float:
+    """Validated control rate (Hz): finite and > 0."""
+    rate = float(control_rate_hz)
+    if not (np.isfinite(rate) and rate > 0.0):
+        raise FlexrobotError(f"control rate {control_rate_hz!r} Hz: must be > 0")
+    return rate
+
+
+def gain_vector(name: str, value, positive: bool = False) -> np.ndarray:
+    """A gain as a (3,) float array; a scalar is broadcast. Raises FlexrobotError if negative or non-finite."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(3, float(arr))
+    if arr.shape != (3,):
+        raise FlexrobotError(f"gain {name} = {value!r}: expected a number or 3 numbers (one per drive)")
+    if not np.all(np.isfinite(arr)):
+        raise FlexrobotError(f"gain {name} = {value!r}: must be finite")
+    if positive and not np.all(arr > 0.0):
+        raise FlexrobotError(f"gain {name} = {value!r}: must be > 0")
+    if np.any(arr < 0.0):
+        raise FlexrobotError(f"gain {name} = {value!r}: must be >= 0 (a negative gain destabilises the loop)")
+    return arr
+
+
+def gain_scalar(name: str, value, positive: bool = False) -> float:
+    """A scalar gain. Raises FlexrobotError if negative (or not > 0 when ``positive``) or non-finite."""
+    if np.ndim(value) != 0:
+        raise FlexrobotError(f"gain {name} = {value!r}: expected one number")
+    x = float(value)
+    if not np.isfinite(x):
+        raise FlexrobotError(f"gain {name} = {value!r}: must be finite")
+    if positive and not x > 0.0:
+        raise FlexrobotError(f"gain {name} = {value!r}: must be > 0")
+    if x < 0.0:
+        raise FlexrobotError(f"gain {name} = {value!r}: must be >= 0")
+    return x
+
+
+def read_measurement(measurement: dict, key: str) -> np.ndarray:
+    """One (3,) entry of a measurement dict, with a clear error if it is missing."""
+    try:
+        return np.asarray(measurement[key], dtype=float)
+    except KeyError:
+        raise FlexrobotError(
+            f"the measurement has no '{key}' (has: {', '.join(measurement)}); a controller with "
+            f"measurement='platform' needs the platform position and velocity"
+        ) from None
+
+
+class Controller:
+    """Base class of the controllers: state, reset, and the tracking error in drive coordinates.
+
+    Parameters
+    ----------
+    reference : Reference
+        The desired motion.
+    control_rate_hz : float
+        Rate at which the closed loop calls :meth:`torque` (> 0).
+    measurement : {"encoders", "platform"}
+        Error from the drive encoders, or from the platform position mapped by d(theta_1)/dP.
+
+    Attributes
+    ----------
+    name : str
+        Registry name of the controller.
+    uses_platform_measurement : bool
+        Whether :meth:`torque` needs ``platform_m`` and ``platform_dot_m_s`` in the measurement.
+    control_rate_hz : float
+        Calls per second expected from the closed loop.
+    """
+
+    name = "controller"
+    uses_platform_measurement = False
+    control_rate_hz = 1000.0
+
+    def __init__(self, reference, control_rate_hz: float = 1000.0, measurement: str = "encoders"):
+        if measurement not in MEASUREMENTS:
+            raise FlexrobotError(f"measurement '{measurement}': expected one of {', '.join(MEASUREMENTS)}")
+        self.reference = reference
+        self.control_rate_hz = check_rate(control_rate_hz)
+        self.measurement = measurement
+        self.uses_platform_measurement = measurement == "platform"
+        self._t_prev_s = None
+
+    def reset(self) -> None:
+        """Forget the controller's state (integrators, adapted weights) before a new run."""
+        self._t_prev_s = None
+
+    def torque(self, t_s: float, measurement: dict) -> np.ndarray:
+        """Drive torques (3,), N m, to hold until the next call."""
+        raise NotImplementedError
+
+    def _elapsed_s(self, t_s: float) -> float:
+        """Time since the previous call (0 at the first call) and remember ``t_s``."""
+        dt = 0.0 if self._t_prev_s is None else float(t_s) - self._t_prev_s
+        self._t_prev_s = float(t_s)
+        return dt
+
+    def tracking_error(self, t_s: float, measurement: dict):
+        """Tracking error e (rad) and its rate e_dot (rad/s) in drive coordinates (paper Eq. 15).
+
+        Returns
+        -------
+        e_rad, e_dot_rad_s : ndarray (3,)
+            theta_1 - theta_1d from the encoders, or J(P_d) (P - P_d) from the platform measurement.
+        """
+        if self.uses_platform_measurement:
+            p_d, p_dot_d, _ = self.reference.task(t_s)
+            jac = self.reference.drive_jacobian(t_s)
+            p = read_measurement(measurement, "platform_m")
+            p_dot = read_measurement(measurement, "platform_dot_m_s")
+            return jac @ (p - p_d), jac @ (p_dot - p_dot_d)
+        theta_d, theta_dot_d, _ = self.reference.joint(t_s)
+        theta = read_measurement(measurement, "theta1_rad")
+        theta_dot = read_measurement(measurement, "theta1_dot_rad_s")
+        return theta - theta_d, theta_dot - theta_dot_d
+
+
+def require_model(model, who: str):
+    """Refuse a model-based controller without a nominal model."""
+    if model is None:
+        raise FlexrobotError(f"controller '{who}' needs model= (the nominal model, e.g. inverse_dynamics.RigidModel)")
+    return model

@@ -1,0 +1,58 @@
+"""Computed torque (inverse-dynamics) control with the nominal model.
+
+tau = M0(theta)(theta_d_ddot - K_d e_dot - K_p e) + h0(theta, theta_dot),
+
+evaluated as one call of the nominal inverse dynamics, ``model.torques(theta, theta_dot, a)`` with the
+commanded acceleration a. On the nominal model the error obeys e_ddot + K_d e_dot + K_p e = 0 per drive,
+so K_p (1/s^2) and K_d (1/s) are accelerations per unit error: K_p = omega^2, K_d = 2 zeta omega.
+The configuration (theta, theta_dot) always comes from the encoders; the error may come from the platform.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import FlexrobotError
+from .base import Controller, gain_vector, read_measurement, require_model
+
+#: Default closed-loop natural frequency of the computed torque controller (Hz), critically damped.
+DEFAULT_CTC_HZ = 4.0
+
+
+class ComputedTorqueController(Controller):
+    """Computed torque control (nominal feedback linearisation plus PD on the error).
+
+    Parameters
+    ----------
+    reference : Reference
+        The desired motion.
+    model : NominalModel
+        The nominal model.
+    kp_1_s2, kd_1_s : float or array (3,), optional
+        Error gains (1/s^2, 1/s), >= 0. Default: omega^2 and 2 omega with omega = 2 pi x 4 Hz.
+    measurement : {"encoders", "platform"}
+        Source of the error.
+    control_rate_hz : float
+        Calls per second.
+    """
+
+    name = "ctc"
+
+    def __init__(self, reference, model, kp_1_s2=None, kd_1_s=None, measurement="encoders", control_rate_hz=1000.0):
+        super().__init__(reference, control_rate_hz, measurement)
+        self.model = require_model(model, self.name)
+        w = 2.0 * np.pi * DEFAULT_CTC_HZ
+        self.kp = gain_vector("kp_1_s2", w * w if kp_1_s2 is None else kp_1_s2)
+        self.kd = gain_vector("kd_1_s", 2.0 * w if kd_1_s is None else kd_1_s)
+        if not np.all(self.kp > 0.0) or not np.all(self.kd > 0.0):
+            raise FlexrobotError("computed torque: kp_1_s2 and kd_1_s must be > 0 (the error dynamics need both)")
+
+    def torque(self, t_s: float, measurement: dict) -> np.ndarray:
+        """Drive torques (3,), N m."""
+        self._elapsed_s(t_s)
+        e, e_dot = self.tracking_error(t_s, measurement)
+        theta_ddot_d = self.reference.joint(t_s)[2]
+        a = theta_ddot_d - self.kd * e_dot - self.kp * e
+        theta = read_measurement(measurement, "theta1_rad")
+        theta_dot = read_measurement(measurement, "theta1_dot_rad_s")
+        return np.asarray(self.model.torques(theta, theta_dot, a), dtype=float)

@@ -1,0 +1,97 @@
+"""Feedforward compensation tau_0 (paper Eq. 12): nominal inverse dynamics along the desired trajectory.
+
+tau_0(t) = M0(theta_d) theta_d_ddot + h0(theta_d, theta_d_dot), evaluated on a time grid t_k = k dt and
+linearly interpolated between the grid points. It depends only on the reference and the nominal model,
+so it is computed in advance (:meth:`Tau0Table.precompute`) or, equivalently, once per grid point on
+first use.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import FlexrobotError
+from .base import Controller, require_model
+
+
+class Tau0Table:
+    """tau_0 on a uniform time grid, interpolated linearly (paper Eq. 12).
+
+    Parameters
+    ----------
+    reference : Reference
+        The desired motion (drive angles from the inverse kinematics).
+    model : NominalModel
+        The nominal model; its ``torques`` is the inverse dynamics.
+    dt_s : float
+        Grid step (s); 1 ms matches the default control rate, so no interpolation error at the calls.
+
+    Notes
+    -----
+    Before t = 0 the value at t = 0 is used. Grid values are computed once and kept.
+    """
+
+    def __init__(self, reference, model, dt_s: float = 1e-3):
+        if not (np.isfinite(dt_s) and dt_s > 0.0):
+            raise FlexrobotError(f"feedforward grid step {dt_s!r} s: must be > 0")
+        self.reference = reference
+        self.model = model
+        self.dt_s = float(dt_s)
+        self._values = {}
+
+    def _node(self, k: int) -> np.ndarray:
+        if k not in self._values:
+            theta, theta_dot, theta_ddot = self.reference.joint(k * self.dt_s)
+            self._values[k] = np.asarray(self.model.torques(theta, theta_dot, theta_ddot), dtype=float)
+        return self._values[k]
+
+    def precompute(self, t_end_s: float) -> None:
+        """Evaluate the grid from 0 to ``t_end_s`` (inclusive) now."""
+        for k in range(int(np.ceil(t_end_s / self.dt_s)) + 1):
+            self._node(k)
+
+    def __call__(self, t_s: float) -> np.ndarray:
+        """tau_0 (3,), N m, at ``t_s`` (linear interpolation on the grid)."""
+        x = max(float(t_s), 0.0) / self.dt_s
+        k = int(np.floor(x))
+        frac = x - k
+        if frac < 1e-9:
+            return self._node(k).copy()
+        if frac > 1.0 - 1e-9:
+            return self._node(k + 1).copy()
+        return (1.0 - frac) * self._node(k) + frac * self._node(k + 1)
+
+
+class FeedforwardController(Controller):
+    """Open loop: tau = tau_0(t) (paper Eq. 12), no feedback.
+
+    Parameters
+    ----------
+    reference : Reference
+        The desired motion.
+    model : NominalModel
+        The nominal model.
+    tau0 : Tau0Table, optional
+        A shared table (built from ``reference`` and ``model`` if not given).
+    tau0_dt_s : float
+        Grid step of the table built here (s).
+    control_rate_hz : float
+        Calls per second.
+    """
+
+    name = "feedforward"
+
+    def __init__(self, reference, model, tau0=None, tau0_dt_s: float = 1e-3, control_rate_hz: float = 1000.0):
+        super().__init__(reference, control_rate_hz)
+        self.tau0 = make_tau0(reference, model, tau0, tau0_dt_s, self.name)
+
+    def torque(self, t_s: float, measurement: dict) -> np.ndarray:
+        """tau_0(t_s) (3,), N m; the measurement is not used."""
+        return self.tau0(t_s)
+
+
+def make_tau0(reference, model, tau0, tau0_dt_s: float, who: str):
+    """The given table, or a new one from ``reference`` and ``model`` (which is then required)."""
+    if tau0 is not None:
+        return tau0
+    return Tau0Table(reference, require_model(model, who), tau0_dt_s)

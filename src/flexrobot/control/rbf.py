@@ -1,0 +1,247 @@
+"""Gaussian RBF networks (paper Eqs. 19-25): hidden units, output, offline training with momentum.
+
+    h_k(x)  = exp(-||x - c_k||^2 / b_k^2)                            (Eq. 19), base width b = 2
+    f_hat   = W^T h(x)                                               (Eq. 21)
+    E       = 1/2 mean over the samples of (f_hat - f)^2             (Eq. 24, the error index)
+    dw      = -eta dE/dw = -eta mean((f_hat - f) h)                  (Eq. 25)
+    w(t)    = w(t-1) + dw + alpha (w(t-1) - w(t-2))                  (Eq. 25, momentum)
+
+The network is linear in its weights; the centres and widths are fixed (chosen, not trained). The default
+centres put unit k at c_k = a_k (1, ..., 1) with a_k evenly spaced in [-1, 1], the usual choice for
+inputs of order one. In the controller the network is 5-n-1 per drive with the input
+x_i = [e_i, e_dot_i, P_d,i, P_d_dot,i, P_d_ddot,i] (paper Section 5.3), see :func:`asmnn_input`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import FlexrobotError
+
+#: Base width b of the Gaussian units (paper Section 5.3).
+PAPER_WIDTH = 2.0
+#: Inputs of the controller's network: e, e_dot, P_d, P_d_dot, P_d_ddot (one axis each).
+N_INPUTS = 5
+
+
+def check_hidden_units(n_hidden) -> int:
+    """Validated number of hidden units (an integer >= 1)."""
+    if isinstance(n_hidden, bool) or not isinstance(n_hidden, (int, np.integer)) or n_hidden < 1:
+        raise FlexrobotError(f"hidden units {n_hidden!r}: must be an integer >= 1")
+    return int(n_hidden)
+
+
+def default_centers(n_hidden: int, n_inputs: int = N_INPUTS, low: float = -1.0, high: float = 1.0) -> np.ndarray:
+    """Centres (n_hidden, n_inputs): unit k at a_k (1, ..., 1), a_k evenly spaced in [low, high]."""
+    n_hidden = check_hidden_units(n_hidden)
+    a = np.linspace(low, high, n_hidden) if n_hidden > 1 else np.array([0.5 * (low + high)])
+    return np.repeat(a[:, None], n_inputs, axis=1)
+
+
+def gaussian_units(x, centers: np.ndarray, widths) -> np.ndarray:
+    """Hidden-layer outputs h_k = exp(-||x - c_k||^2 / b_k^2) (Eq. 19).
+
+    Parameters
+    ----------
+    x : array (..., n_inputs)
+        Inputs (one or many).
+    centers : array (n_hidden, n_inputs)
+        c_k.
+    widths : float or array (n_hidden,)
+        b_k.
+
+    Returns
+    -------
+    ndarray (..., n_hidden)
+    """
+    x = np.asarray(x, dtype=float)
+    d2 = np.sum((x[..., None, :] - centers) ** 2, axis=-1)
+    return np.exp(-d2 / np.asarray(widths, dtype=float) ** 2)
+
+
+def asmnn_input(e, e_dot, p_d, p_dot_d, p_ddot_d) -> np.ndarray:
+    """The network inputs of the three drives, rows x_i = [e_i, e_dot_i, P_d,i, P_d_dot,i, P_d_ddot,i].
+
+    Parameters
+    ----------
+    e, e_dot : array (3,)
+        Tracking error (rad) and its rate (rad/s) in drive coordinates.
+    p_d, p_dot_d, p_ddot_d : array (3,)
+        Desired platform centre (m), velocity (m/s), acceleration (m/s^2); drive i takes axis i (X, Y, Z).
+
+    Returns
+    -------
+    ndarray (3, 5)
+    """
+    return np.column_stack([e, e_dot, p_d, p_dot_d, p_ddot_d]).astype(float)
+
+
+@dataclass
+class TrainingResult:
+    """Outcome of :func:`train_momentum`.
+
+    Attributes
+    ----------
+    weights : ndarray (n_hidden,)
+        The trained weights.
+    error_index : ndarray (steps + 1,)
+        E (Eq. 24) before the first and after every update.
+    steps_to_target : int or None
+        First step at which E <= target_error (None if never or no target).
+    seed : int
+        The seed used (initial weights, mini-batches).
+    """
+
+    weights: np.ndarray
+    error_index: np.ndarray
+    steps_to_target: int | None
+    seed: int
+
+    @property
+    def steps(self) -> int:
+        """Number of updates made."""
+        return len(self.error_index) - 1
+
+    @property
+    def final_error(self) -> float:
+        """E after the last update."""
+        return float(self.error_index[-1])
+
+    @property
+    def rms_error(self) -> float:
+        """RMS of f_hat - f after the last update, sqrt(2 E), in the units of the targets."""
+        return float(np.sqrt(2.0 * self.error_index[-1]))
+
+
+def train_momentum(
+    features,
+    targets,
+    eta: float = 0.2,
+    alpha: float = 0.8,
+    max_steps: int = 5000,
+    target_error=None,
+    stop_at_target: bool = False,
+    initial_weights=None,
+    init_scale: float = 0.1,
+    batch_size=None,
+    seed: int = 0,
+) -> TrainingResult:
+    """Gradient descent with momentum on the output weights (Eqs. 24-25).
+
+    Parameters
+    ----------
+    features : array (NS, n_hidden)
+        Hidden-layer outputs h(x) of the NS samples.
+    targets : array (NS,)
+        f(x) of the samples.
+    eta : float
+        Learning rate, > 0 (the paper: in (0, 1)).
+    alpha : float
+        Momentum factor in [0, 1).
+    max_steps : int
+        Number of updates at most.
+    target_error : float, optional
+        Error index at which the target counts as reached (for "steps to target", Table 3).
+    stop_at_target : bool
+        Stop at the first step that reaches ``target_error``.
+    initial_weights : array (n_hidden,), optional
+        Start here; otherwise normal(0, init_scale) from ``seed``.
+    init_scale : float
+        Standard deviation of the random initial weights.
+    batch_size : int, optional
+        Samples per update (random, from ``seed``); default all (batch gradient).
+    seed : int
+        Seed of the random generator.
+
+    Returns
+    -------
+    TrainingResult
+
+    Raises
+    ------
+    FlexrobotError
+        On bad shapes or parameters, or if the error index diverges (lower ``eta``).
+    """
+    h = np.asarray(features, dtype=float)
+    y = np.asarray(targets, dtype=float)
+    if h.ndim != 2 or y.shape != (h.shape[0],) or h.shape[0] == 0:
+        raise FlexrobotError(f"training: features {h.shape} and targets {y.shape} do not match (NS, n) and (NS,)")
+    if not eta > 0.0:
+        raise FlexrobotError(f"learning rate eta = {eta!r}: must be > 0")
+    if not 0.0 <= alpha < 1.0:
+        raise FlexrobotError(f"momentum alpha = {alpha!r}: must be in [0, 1)")
+    rng = np.random.default_rng(seed)
+    n_samples, n_hidden = h.shape
+    if initial_weights is None:
+        w = rng.normal(0.0, init_scale, n_hidden)
+    else:
+        w = np.array(initial_weights, dtype=float).reshape(n_hidden)
+    w_prev = w.copy()
+
+    def error_index(weights):
+        r = h @ weights - y
+        return 0.5 * float(np.mean(r * r))
+
+    errors = [error_index(w)]
+    reached = 0 if target_error is not None and errors[0] <= target_error else None
+    for step in range(1, max_steps + 1):
+        if reached is not None and stop_at_target:
+            break
+        idx = slice(None) if batch_size is None else rng.choice(n_samples, size=min(batch_size, n_samples), replace=False)
+        hb, yb = h[idx], y[idx]
+        grad = hb.T @ (hb @ w - yb) / len(yb)
+        w, w_prev = w - eta * grad + alpha * (w - w_prev), w
+        errors.append(error_index(w))
+        if not np.isfinite(errors[-1]):
+            raise FlexrobotError(f"training diverged at step {step} (eta = {eta}, alpha = {alpha}): lower eta")
+        if reached is None and target_error is not None and errors[-1] <= target_error:
+            reached = step
+    return TrainingResult(weights=w, error_index=np.array(errors), steps_to_target=reached, seed=seed)
+
+
+class RBFNetwork:
+    """A single-output Gaussian RBF network n_inputs-n_hidden-1 (Eqs. 19-21).
+
+    Parameters
+    ----------
+    n_inputs : int
+        Input dimension.
+    n_hidden : int
+        Hidden units (>= 1).
+    width : float
+        Base width b of every unit (> 0); the paper's 2.
+    centers : array (n_hidden, n_inputs), optional
+        Default :func:`default_centers`.
+    weights : array (n_hidden,), optional
+        Default zeros.
+    input_scale : float or array (n_inputs,)
+        Inputs are divided by this before the units (1: the paper's raw inputs).
+    """
+
+    def __init__(self, n_inputs: int = N_INPUTS, n_hidden: int = 5, width: float = PAPER_WIDTH, centers=None,
+                 weights=None, input_scale=1.0):
+        self.n_hidden = check_hidden_units(n_hidden)
+        if not (np.isfinite(width) and width > 0.0):
+            raise FlexrobotError(f"RBF base width {width!r}: must be > 0")
+        self.centers = default_centers(self.n_hidden, n_inputs) if centers is None else np.array(centers, dtype=float)
+        if self.centers.shape != (self.n_hidden, n_inputs):
+            raise FlexrobotError(f"RBF centres: expected shape {(self.n_hidden, n_inputs)}, got {self.centers.shape}")
+        self.widths = np.full(self.n_hidden, float(width))
+        self.weights = np.zeros(self.n_hidden) if weights is None else np.array(weights, dtype=float).reshape(self.n_hidden)
+        self.input_scale = np.asarray(input_scale, dtype=float)
+
+    def hidden(self, x) -> np.ndarray:
+        """h(x) (..., n_hidden) (Eq. 19)."""
+        return gaussian_units(np.asarray(x, dtype=float) / self.input_scale, self.centers, self.widths)
+
+    def predict(self, x):
+        """f_hat(x) = W^T h(x) (Eq. 21)."""
+        return self.hidden(x) @ self.weights
+
+    def fit(self, x, y, **kwargs) -> TrainingResult:
+        """Train the weights offline by :func:`train_momentum` (keyword arguments passed on); keeps the result."""
+        result = train_momentum(self.hidden(x), y, **kwargs)
+        self.weights = result.weights
+        return result

@@ -1,0 +1,136 @@
+"""Sliding mode control on top of the feedforward (paper Eqs. 12, 16, 17), through the nominal inertia.
+
+    s     = e_dot + c e                                          (Eq. 16, c > 0)
+    tau   = tau_0(t) + tau_f                                     (Eq. 12 + sliding term)
+    tau_f = -M0(theta) [ c e_dot + k1 sig(s) + k2 s ]
+
+On the nominal model, and while theta is near theta_d, this gives the paper's reaching law
+s_dot = -k1 s/||s|| - k2 s (Eq. 17): the first term is the equivalent control (it cancels c e_dot in
+s_dot = e_ddot + c e_dot), the others are the reaching law mapped to torque by M0. The paper's Eq. 26
+writes tau_f = +M_Delta (k1 s/||s|| + k2 s): M_Delta = M - M0 is unknown, and the + sign drives s away
+from zero with e = theta - theta_d; docs/control.md has the corrected argument.
+
+sig(s) is the vector unit direction s/||s|| (Eq. 17 as printed, not a per-axis sign): with the full,
+coupled M0 it keeps s^T M0 sig(s) = s^T M0 s/||s|| > 0, which the Lyapunov argument needs. The gains
+k1 (rad/s^2) and k2 (1/s) are therefore isotropic scalars. The boundary-layer variant replaces
+s/||s|| by s/max(||s||, phi) (continuous; linear inside the ball ||s|| < phi).
+On the nominal model the linear part has the closed-loop poles -c and -k2.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import FlexrobotError
+from .base import Controller, gain_scalar, gain_vector, read_measurement, require_model
+from .feedforward import make_tau0
+
+#: Default sliding-surface slope c (1/s) and reaching gains k1 (rad/s^2), k2 (1/s).
+DEFAULT_C_1_S = 15.0
+DEFAULT_K1_RAD_S2 = 1.0
+DEFAULT_K2_1_S = 30.0
+#: Default boundary-layer width phi of ``smc-bl`` (rad/s of s).
+DEFAULT_BOUNDARY_LAYER_RAD_S = 0.02
+
+
+def reaching_direction(s: np.ndarray, boundary_layer_rad_s=None) -> np.ndarray:
+    """The switching direction of the reaching law (Eq. 17).
+
+    Parameters
+    ----------
+    s : array (3,)
+        Sliding variable (rad/s).
+    boundary_layer_rad_s : float or None
+        None: s/||s|| (0 at s = 0). phi > 0: s/max(||s||, phi).
+
+    Returns
+    -------
+    ndarray (3,)
+        A vector of norm <= 1 parallel to s.
+    """
+    norm = float(np.linalg.norm(s))
+    if boundary_layer_rad_s is None:
+        return s / norm if norm > 0.0 else np.zeros_like(s)
+    return s / max(norm, boundary_layer_rad_s)
+
+
+class SlidingModeController(Controller):
+    """tau_0 plus sliding mode through the nominal inertia (Eqs. 12, 16, 17).
+
+    Parameters
+    ----------
+    reference : Reference
+        The desired motion.
+    model : NominalModel
+        The nominal model (tau_0 and M0).
+    c_1_s : float or array (3,)
+        Sliding surface slope c (1/s), > 0.
+    k1_rad_s2 : float
+        Switching gain k1 (rad/s^2), >= 0.
+    k2_1_s : float
+        Linear reaching gain k2 (1/s), >= 0.
+    boundary_layer_rad_s : float or None
+        None: pure s/||s|| switching; phi > 0: boundary layer of width phi.
+    tau0 : Tau0Table, optional
+        A shared feedforward table.
+    tau0_dt_s : float
+        Grid step of a feedforward table built here (s).
+    measurement : {"encoders", "platform"}
+        Source of the error in s.
+    control_rate_hz : float
+        Calls per second.
+
+    Attributes
+    ----------
+    last_s : ndarray (3,)
+        The sliding variable at the last call (rad/s).
+    """
+
+    name = "smc"
+
+    def __init__(
+        self,
+        reference,
+        model,
+        c_1_s=DEFAULT_C_1_S,
+        k1_rad_s2: float = DEFAULT_K1_RAD_S2,
+        k2_1_s: float = DEFAULT_K2_1_S,
+        boundary_layer_rad_s=None,
+        tau0=None,
+        tau0_dt_s: float = 1e-3,
+        measurement: str = "encoders",
+        control_rate_hz: float = 1000.0,
+    ):
+        super().__init__(reference, control_rate_hz, measurement)
+        self.model = require_model(model, self.name)
+        self.c = gain_vector("c_1_s", c_1_s, positive=True)
+        self.k1 = gain_scalar("k1_rad_s2", k1_rad_s2)
+        self.k2 = gain_scalar("k2_1_s", k2_1_s)
+        if boundary_layer_rad_s is not None and not (np.isfinite(boundary_layer_rad_s) and boundary_layer_rad_s > 0):
+            raise FlexrobotError(f"boundary layer width {boundary_layer_rad_s!r} rad/s: must be > 0 (or None)")
+        self.boundary_layer_rad_s = None if boundary_layer_rad_s is None else float(boundary_layer_rad_s)
+        self.tau0 = make_tau0(reference, model, tau0, tau0_dt_s, self.name)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the last sliding variable."""
+        super().reset()
+        self.last_s = np.zeros(3)
+
+    def sliding_torque(self, theta: np.ndarray, e_dot: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """tau_f = -M0(theta) [c e_dot + k1 sig(s) + k2 s] (3,), N m."""
+        sig = reaching_direction(s, self.boundary_layer_rad_s)
+        return -self.model.mass_matrix(theta) @ (self.c * e_dot + self.k1 * sig + self.k2 * s)
+
+    def compensation(self, t_s: float, dt_s: float, e: np.ndarray, e_dot: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Extra torque tau_d added to tau_0 + tau_f (none here; the network in ASMNN)."""
+        return np.zeros(3)
+
+    def torque(self, t_s: float, measurement: dict) -> np.ndarray:
+        """Drive torques (3,), N m."""
+        dt = self._elapsed_s(t_s)
+        e, e_dot = self.tracking_error(t_s, measurement)
+        s = e_dot + self.c * e
+        self.last_s = s
+        theta = read_measurement(measurement, "theta1_rad")
+        return self.tau0(t_s) + self.sliding_torque(theta, e_dot, s) + self.compensation(t_s, dt, e, e_dot, s)

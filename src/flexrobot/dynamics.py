@@ -322,3 +322,73 @@ def linearized_modes(system: ConstrainedSystem, q, lam, t: float = 0.0, eps: flo
     kz = z.T @ k @ z
     w2 = sla.eigh(0.5 * (kz + kz.T), z.T @ mass @ z, eigvals_only=True)
     return np.sqrt(np.clip(w2, 0.0, None)) / (2 * np.pi)
+
+
+class RobotPlant:
+    """The robot driven by drive torques: the plant of a closed loop (drives free, tau an input).
+
+    It starts at rest in the static equilibrium at ``p0`` (the elastic sag under gravity and payload
+    already there, SPEC section 5), and is advanced with torques held constant over each call
+    (zero-order hold) or given as a function of time. :meth:`measure` returns what sensors can see.
+
+    Parameters
+    ----------
+    config : RobotConfig
+        The true robot (payload, friction, damping included).
+    p0 : array (3,)
+        Initial platform centre (m).
+    rigid : bool
+        Rigid driven links.
+    options : RunOptions
+    """
+
+    def __init__(self, config, p0, rigid: bool = False, options: RunOptions | None = None):
+        self.config = config
+        self.options = options or RunOptions()
+        self.kin = Kinematics(config)
+        self.model = RobotModel.from_config(config, rigid=rigid)
+        p0 = np.asarray(p0, dtype=float)
+        theta = self.kin.inverse(p0)
+        held = ConstrainedSystem(self.model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+        q, lam = static_equilibrium(held, self.model.rigid_coordinates(theta, p0))
+        self.holding_torques = held.drive_torques(lam)
+        self.system = ConstrainedSystem(self.model)
+        zero = np.zeros(self.model.n_coordinates)
+        v, acc, lam = consistent_state(self.system, q, zero, 0.0, self.holding_torques)
+        self.state = IntegratorState(t=0.0, q=q, v=v, acc=acc, a=acc.copy(), lam=lam)
+        self.integrator = GeneralizedAlpha(self.system, self.options.step_s, rho_inf=self.options.rho_inf)
+
+    @property
+    def t(self) -> float:
+        return self.state.t
+
+    def advance(self, t_end_s: float, tau) -> None:
+        """Integrate to ``t_end_s`` with drive torques ``tau`` (N m, (3,) or a function of t)."""
+        h = self.integrator.h
+        n = int(round((t_end_s - self.state.t) / h))
+        for _ in range(max(n, 0)):
+            t1 = self.state.t + h
+            u = np.asarray(tau(t1) if callable(tau) else tau, dtype=float)
+            self.state = self.integrator.step(self.state, u)
+            err = np.max(np.abs(self.model.constraints(self.state.q)))
+            if not err < self.options.max_constraint_error_m:
+                raise SimulationError(f"t = {self.state.t:.6g} s: constraint error {err:.3g} m exceeds "
+                                      f"{self.options.max_constraint_error_m:g} m")
+
+    @property
+    def platform_m(self) -> np.ndarray:
+        return self.state.q[self.model.platform_slice].copy()
+
+    def measure(self) -> dict:
+        """Drive encoders and the platform centre (true values; a sensor model adds noise)."""
+        idx = self.model.drive_indices
+        return {
+            "t_s": self.state.t,
+            "theta1_rad": self.state.q[idx].copy(),
+            "theta1_dot_rad_s": self.state.v[idx].copy(),
+            "platform_m": self.platform_m,
+            "platform_dot_m_s": self.state.v[self.model.platform_slice].copy(),
+        }
+
+    def energy(self) -> dict:
+        return self.model.energy(self.state.q, self.state.v)

@@ -93,7 +93,14 @@ class GeneralizedAlpha:
         self.iterations = 0
 
     def step(self, state: IntegratorState, inputs=None) -> IntegratorState:
-        """Advance one step from ``state``; ``inputs`` is passed to the system's force function."""
+        """Advance one step from ``state``; ``inputs`` is passed to the system's force function.
+
+        Raises SimulationError (naming the time) if the state becomes non-finite or Newton fails.
+        """
+        with np.errstate(over="ignore", invalid="ignore"):  # divergence is detected and reported below
+            return self._step(state, inputs)
+
+    def _step(self, state, inputs):
         sys_, h, p = self.system, self.h, self.p
         t1 = state.t + h
         a1 = (p.alpha_f * state.acc - p.alpha_m * state.a) / (1.0 - p.alpha_m)
@@ -125,12 +132,13 @@ class GeneralizedAlpha:
             self.iterations += 1
             if not np.all(np.isfinite(dq)):
                 raise SimulationError(f"t = {t1:.6g} s: the state became NaN/inf in the Newton iteration")
-            if np.max(np.abs(dq)) < self.tol and np.max(np.abs(phi)) < 10 * self.tol:
+            phi_err = np.max(np.abs(phi), initial=0.0)
+            if np.max(np.abs(dq)) < self.tol and phi_err < 10 * self.tol:
                 break
         else:
             raise SimulationError(
                 f"t = {t1:.6g} s: Newton did not converge in {self.max_iter} iterations "
-                f"(last correction {np.max(np.abs(dq)):.3g}, constraint error {np.max(np.abs(phi)):.3g})"
+                f"(last correction {np.max(np.abs(dq)):.3g}, constraint error {phi_err:.3g})"
             )
         a1 = a1 + (1.0 - p.alpha_f) / (1.0 - p.alpha_m) * acc1
         return IntegratorState(t=t1, q=q1, v=v1, acc=acc1, a=a1, lam=lam)

@@ -181,8 +181,9 @@ def train_momentum(
     w_prev = w.copy()
 
     def error_index(weights):
-        r = h @ weights - y
-        return 0.5 * float(np.mean(r * r))
+        with np.errstate(over="ignore", invalid="ignore"):
+            r = h @ weights - y
+            return 0.5 * float(np.mean(r * r))
 
     errors = [error_index(w)]
     reached = 0 if target_error is not None and errors[0] <= target_error else None

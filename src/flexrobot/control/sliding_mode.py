@@ -28,7 +28,7 @@ from .feedforward import make_tau0
 #: Default sliding-surface slope c (1/s) and reaching gains k1 (rad/s^2), k2 (1/s).
 DEFAULT_C_1_S = 15.0
 DEFAULT_K1_RAD_S2 = 1.0
-DEFAULT_K2_1_S = 30.0
+DEFAULT_K2_1_S = 25.0
 #: Default boundary-layer width phi of ``smc-bl`` (rad/s of s).
 DEFAULT_BOUNDARY_LAYER_RAD_S = 0.02
 

@@ -1,0 +1,222 @@
+"""Command-line interface: ``flexrobot <command> --help`` explains each command.
+
+User mistakes (bad configuration, unreachable point, unknown name) print one line and exit with code 2;
+a simulation that diverges prints what and when, writes what it computed so far, and exits with code 3.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FlexrobotError, SimulationError
+
+EXIT_USER_ERROR = 2
+EXIT_DIVERGED = 3
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own errors: one line, exit code 2
+        self.print_usage(sys.stderr)
+        print(f"flexrobot: error: {message}", file=sys.stderr)
+        sys.exit(EXIT_USER_ERROR)
+
+
+def _positive_float(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return value
+
+
+def _non_negative_float(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value >= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return value
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return value
+
+
+def _non_negative_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return value
+
+
+def _add_config(p):
+    p.add_argument("--config", metavar="F", default=None,
+                   help="robot TOML file (complete; start from `flexrobot config --show`) or a variant name: "
+                        "paper-robot (default), table2-as-printed")
+
+
+def _load(args):
+    from .config import load_config
+
+    cfg = load_config(args.config)
+    if getattr(args, "load", None) is not None:
+        cfg = cfg.with_load(args.load)
+    if getattr(args, "elements", None) is not None or getattr(args, "modes", None) is not None:
+        cfg = cfg.with_fem(elements=getattr(args, "elements", None), modes=getattr(args, "modes", None))
+    return cfg
+
+
+# -- commands ---------------------------------------------------------------------------------------
+def cmd_config(args):
+    cfg = _load(args)
+    if args.show:
+        print(cfg.to_toml(), end="")
+    else:
+        print(f"{cfg.name}: valid ({'default' if args.config is None else args.config})")
+    return 0
+
+
+def cmd_ik(args):
+    from .kinematics import Kinematics
+
+    cfg = _load(args)
+    kin = Kinematics(cfg)
+    theta = kin.inverse([args.x, args.y, args.z])
+    if args.json:
+        print(json.dumps({"theta": theta.tolist()}))
+    else:
+        for i, row in enumerate(theta):
+            deg = ", ".join(f"{np.degrees(a):9.4f}" for a in row)
+            print(f"chain {i + 1}: theta_1, theta_2, theta_3 = {deg} deg")
+        cond = np.linalg.cond(kin.drive_jacobian_from_theta(theta))
+        print(f"condition number of d(theta_1)/dP: {cond:.3f}")
+    return 0
+
+
+def cmd_modes(args):
+    from .fem.modes import link_modes
+
+    cfg = _load(args)
+    modes = link_modes(cfg, args.elements)
+    if args.json:
+        print(json.dumps(modes))
+    else:
+        print(f"driven link clamped at D, free at the tip ({cfg.fem.elements if args.elements is None else args.elements} elements):")
+        for kind in ("bending_hz", "axial_hz", "torsion_hz"):
+            print(f"  {kind[:-3]:8s} " + ", ".join(f"{f:.2f}" for f in modes[kind][:6]) + " Hz")
+    return 0
+
+
+def cmd_dynamics(args):
+    cfg = _load(args)
+    out = Path(args.out)
+    if args.engine == "exudyn":
+        from .engines.exudyn_engine import simulate_prescribed
+        from .trajectories import trajectory_by_name
+
+        res = simulate_prescribed(cfg, trajectory_by_name(args.trajectory), args.t_end, rigid=args.rigid,
+                                  elements=args.elements, step_s=args.step)
+    else:
+        from .dynamics import PrescribedDriveRun, RunOptions
+        from .trajectories import trajectory_by_name
+
+        run = PrescribedDriveRun(cfg, trajectory_by_name(args.trajectory), args.t_end, rigid=args.rigid,
+                                 options=RunOptions(step_s=args.step, progress=not args.quiet))
+        try:
+            res = run.run()
+        except SimulationError as err:
+            if err.partial is not None:
+                err.partial.save(out)
+                print(f"flexrobot: simulation stopped: {err}; results up to then are in {out}", file=sys.stderr)
+            else:
+                print(f"flexrobot: simulation stopped: {err}", file=sys.stderr)
+            return EXIT_DIVERGED
+    res.save(out)
+    s = res.summary()
+    print(f"wrote {out}/timeseries.csv, summary.json, torques.png, deviation.png")
+    print("max |p - p_d| (mm): " + ", ".join(f"{k} {v:.4f}" for k, v in s["max_dev_mm"].items()))
+    print("RMS torque (N m): " + ", ".join(f"{v:.3f}" for v in s["rms_torque_Nm"]))
+    print(f"wall time {s['wall_s']:.2f} s for {s['steps']} steps")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="flexrobot", description=(
+        "Model, simulate and control the flexible 3-chain spatial parallel robot of the paper "
+        "(FE beam links in a floating frame, closed kinematic loops, ASMNN control)."))
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("config", help="validate a robot configuration, or print the default one",
+                       description="Validate a robot TOML file; --show prints it (the default robot if no --config).")
+    _add_config(p)
+    p.add_argument("--show", action="store_true", help="print the complete configuration as TOML")
+    p.set_defaults(func=cmd_config)
+
+    p = sub.add_parser("ik", help="inverse kinematics of a platform position",
+                       description="Joint angles (rad) of the three chains for platform centre (X, Y, Z) in m, R_P = I.")
+    p.add_argument("x", type=float, help="X (m)")
+    p.add_argument("y", type=float, help="Y (m)")
+    p.add_argument("z", type=float, help="Z (m)")
+    _add_config(p)
+    p.add_argument("--json", action="store_true",
+                   help='print {"theta": [[th11, th12, th13], ...]} in rad (rows: chains 1-3)')
+    p.set_defaults(func=cmd_ik)
+
+    p = sub.add_parser("modes", help="natural frequencies of one driven link (clamped at D, free tip)",
+                       description="Bending, axial and torsion natural frequencies (Hz) of a driven link, FE model.")
+    _add_config(p)
+    p.add_argument("--elements", type=_positive_int, default=None, help="beam elements (default: config fem.elements)")
+    p.add_argument("--json", action="store_true", help="print {bending_hz, axial_hz, torsion_hz}")
+    p.set_defaults(func=cmd_modes)
+
+    p = sub.add_parser("dynamics", help="drive torques along a trajectory (prescribed drives)",
+                       description=("The drives follow the rigid IK of the trajectory; the flexible (or rigid) robot "
+                                    "is integrated and its drive torques and platform position are written."))
+    _add_config(p)
+    p.add_argument("--trajectory", default="smooth-circle", choices=["paper-circle", "smooth-circle"],
+                   help="desired platform trajectory (default smooth-circle)")
+    p.add_argument("--t-end", type=_positive_float, default=3.5, help="simulated time in s (default 3.5)")
+    p.add_argument("--elements", type=_positive_int, default=None, help="beam elements per driven link")
+    p.add_argument("--modes", type=_non_negative_int, default=None,
+                   help="Craig-Bampton modes per link (0 = full FE coordinates)")
+    p.add_argument("--rigid", action="store_true", help="rigid driven links")
+    p.add_argument("--load", type=_non_negative_float, default=None,
+                   help="payload as a multiple of the total link mass (paper: 0, 3, 5)")
+    p.add_argument("--step", type=_positive_float, default=1e-3, help="time step in s (default 0.001)")
+    p.add_argument("--engine", choices=["flexrobot", "exudyn"], default="flexrobot",
+                   help="our model (default) or the independent Exudyn model")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.set_defaults(func=cmd_dynamics)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except FlexrobotError as err:
+        print(f"flexrobot: error: {err}", file=sys.stderr)
+        return EXIT_USER_ERROR
+
+
+if __name__ == "__main__":
+    sys.exit(main())

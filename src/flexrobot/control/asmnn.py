@@ -1,0 +1,306 @@
+"""Adaptive sliding mode neural network control (ASMNN, paper Sections 4.4-4.5), with corrected signs.
+
+    tau     = tau_0(t) + tau_f + tau_d                                        (structure of Eq. 26)
+    tau_0   = nominal inverse dynamics along the desired trajectory          (Eq. 12)
+    tau_f   = -M0(theta) [c e_dot + k1 sig(s) + k2 s],  s = e_dot + c e        (Eqs. 16-17)
+    tau_d   = W_hat_i^T h(x_i) per drive i, x_i = [e_i, e_dot_i, P_d,i, P_d_dot,i, P_d_ddot,i]   (Eqs. 19-21)
+    W_hat_dot_i = -gamma h(x_i) s_i - sigma W_hat_i   (Eq. 22 with e = theta - theta_d; optional leakage sigma)
+
+With V = 1/2 s^T M s + 1/(2 gamma) sum_i ||W_hat_i - W_i*||^2 (M the plant's reduced inertia),
+V_dot <= -(k1 lambda_min(M0) - ||eps||) ||s|| - k2 lambda_min(M0) ||s||^2 when sigma = 0 (docs/control.md).
+The paper's Eq. 22 reads W_hat_dot = +r s h: that is the same law for the error e = theta_d - theta; with
+its own e = x_1 - x_d (Eq. 15) the sign must be minus, as the paper itself writes after Eq. 28.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import FlexrobotError
+from .base import gain_scalar
+from .rbf import N_INPUTS, PAPER_WIDTH, RBFNetwork, asmnn_input, train_momentum
+from .sliding_mode import DEFAULT_C_1_S, DEFAULT_K1_RAD_S2, DEFAULT_K2_1_S, SlidingModeController
+
+#: Default adaptation gain gamma (N m/rad: weights in N m, s in rad/s).
+DEFAULT_GAMMA_NM_RAD = 10.0
+#: Default number of hidden units (the paper's choice, Table 3).
+DEFAULT_HIDDEN_UNITS = 5
+#: Default number of offline training samples (the paper's NS).
+DEFAULT_TRAINING_SAMPLES = 5000
+
+
+def lyapunov(s, W_tilde, gamma, mass_matrix=None) -> float:
+    """The Lyapunov function of the ASMNN loop.
+
+    V = 1/2 s^T M s + 1/(2 gamma) tr(W_tilde^T W_tilde)   (M = identity if ``mass_matrix`` is None,
+    which is the paper's Eq. 27 with Gamma = gamma I).
+
+    Parameters
+    ----------
+    s : array (3,)
+        Sliding variable (rad/s).
+    W_tilde : array (n_hidden, 3)
+        Weight error W_hat - W* (N m).
+    gamma : float
+        Adaptation gain (> 0).
+    mass_matrix : array (3, 3), optional
+        The plant's reduced inertia M(theta) (kg m^2).
+
+    Returns
+    -------
+    float
+        V (J when ``mass_matrix`` is given).
+    """
+    s = np.asarray(s, dtype=float)
+    gamma = gain_scalar("gamma", gamma, positive=True)
+    m = np.eye(len(s)) if mass_matrix is None else np.asarray(mass_matrix, dtype=float)
+    w = np.asarray(W_tilde, dtype=float)
+    return 0.5 * float(s @ m @ s) + 0.5 * float(np.sum(w * w)) / gamma
+
+
+class ASMNN(SlidingModeController):
+    """tau_0 + sliding mode through the nominal inertia + adaptive RBF network (5-n-1 per drive).
+
+    Parameters
+    ----------
+    reference : Reference
+        The desired motion.
+    model : NominalModel
+        The nominal model (tau_0 and M0).
+    n_hidden : int
+        Hidden units per drive (>= 1).
+    c_1_s, k1_rad_s2, k2_1_s, boundary_layer_rad_s
+        Sliding mode parameters, see :class:`~flexrobot.control.sliding_mode.SlidingModeController`.
+    gamma_Nm_rad : float
+        Adaptation gain gamma (>= 0; 0 freezes the weights).
+    leakage_1_s : float
+        sigma-modification sigma (1/s, >= 0): W_hat_dot gets -sigma W_hat.
+    w_max_Nm : float, optional
+        Projection: each drive's weight vector is kept in the ball ||W_hat_i|| <= w_max_Nm.
+    width : float
+        Base width b of the Gaussian units (the paper's 2).
+    centers : array (n_hidden, 5), optional
+        Unit centres (default: :func:`~flexrobot.control.rbf.default_centers`).
+    input_scale : float or array (5,)
+        Divides the input x before the units (1: the paper's raw SI inputs).
+    weights : array (n_hidden, 3), optional
+        Initial (e.g. pretrained) weights; default zeros. :meth:`reset` returns to them.
+    use_network : bool
+        False: no tau_d (the ``asmnn-no-network`` ablation).
+    record : bool
+        Keep a log of (t, x, tau, theta, theta_dot) for offline pretraining (:func:`pretraining_samples`).
+    tau0, tau0_dt_s, measurement, control_rate_hz
+        As in :class:`~flexrobot.control.sliding_mode.SlidingModeController`. With
+        ``measurement="platform"`` the network input and s use the platform error mapped by d(theta_1)/dP.
+
+    Attributes
+    ----------
+    weights : ndarray (n_hidden, 3)
+        The current weights W_hat (column i: drive i).
+    last_s : ndarray (3,)
+        Sliding variable at the last call.
+    log : list of dict
+        The recorded samples (if ``record``).
+    """
+
+    name = "asmnn"
+
+    def __init__(
+        self,
+        reference,
+        model,
+        n_hidden: int = DEFAULT_HIDDEN_UNITS,
+        c_1_s=DEFAULT_C_1_S,
+        k1_rad_s2: float = DEFAULT_K1_RAD_S2,
+        k2_1_s: float = DEFAULT_K2_1_S,
+        boundary_layer_rad_s=None,
+        gamma_Nm_rad: float = DEFAULT_GAMMA_NM_RAD,
+        leakage_1_s: float = 0.0,
+        w_max_Nm=None,
+        width: float = PAPER_WIDTH,
+        centers=None,
+        input_scale=1.0,
+        weights=None,
+        use_network: bool = True,
+        record: bool = False,
+        tau0=None,
+        tau0_dt_s: float = 1e-3,
+        measurement: str = "encoders",
+        control_rate_hz: float = 1000.0,
+    ):
+        self.network = RBFNetwork(N_INPUTS, n_hidden, width, centers, input_scale=input_scale)
+        self.gamma = gain_scalar("gamma_Nm_rad", gamma_Nm_rad)
+        self.leakage = gain_scalar("leakage_1_s", leakage_1_s)
+        self.w_max = None if w_max_Nm is None else gain_scalar("w_max_Nm", w_max_Nm, positive=True)
+        shape = (self.network.n_hidden, 3)
+        self.initial_weights = np.zeros(shape) if weights is None else np.array(weights, dtype=float)
+        if self.initial_weights.shape != shape:
+            raise FlexrobotError(f"ASMNN weights: expected shape {shape} (hidden units x drives), got {self.initial_weights.shape}")
+        self.use_network = bool(use_network)
+        self.record = bool(record)
+        super().__init__(reference, model, c_1_s, k1_rad_s2, k2_1_s, boundary_layer_rad_s, tau0, tau0_dt_s,
+                         measurement, control_rate_hz)
+
+    def reset(self) -> None:
+        """Back to the initial weights; clear the log."""
+        super().reset()
+        self.weights = self.initial_weights.copy()
+        self._w_dot = None
+        self._last_x = None
+        self.log = []
+
+    def network_input(self, t_s: float, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
+        """x (3, 5): row i = [e_i, e_dot_i, P_d,i, P_d_dot,i, P_d_ddot,i] (paper Section 5.3)."""
+        return asmnn_input(e, e_dot, *self.reference.task(t_s))
+
+    def _project(self) -> None:
+        if self.w_max is None:
+            return
+        norms = np.linalg.norm(self.weights, axis=0)
+        self.weights *= np.minimum(1.0, self.w_max / np.maximum(norms, 1e-300))
+
+    def compensation(self, t_s, dt_s, e, e_dot, s) -> np.ndarray:
+        """tau_d = W_hat_i^T h(x_i) (3,), N m, after the Euler step of the adaptive law over ``dt_s``."""
+        x = self.network_input(t_s, e, e_dot)
+        self._last_x = x
+        if not self.use_network:
+            return np.zeros(3)
+        if self._w_dot is not None:
+            self.weights += self._w_dot * dt_s
+            self._project()
+        h = self.network.hidden(x)  # (3, n): row i = h(x_i)
+        tau_d = np.sum(self.weights.T * h, axis=1)
+        self._w_dot = -self.gamma * (h * s[:, None]).T - self.leakage * self.weights
+        return tau_d
+
+    def torque(self, t_s: float, measurement: dict) -> np.ndarray:
+        """Drive torques (3,), N m."""
+        tau = super().torque(t_s, measurement)
+        if self.record:
+            self.log.append({
+                "t_s": float(t_s), "x": self._last_x, "tau_Nm": tau.copy(),
+                "theta1_rad": np.array(measurement["theta1_rad"], dtype=float),
+                "theta1_dot_rad_s": np.array(measurement["theta1_dot_rad_s"], dtype=float),
+            })
+        return tau
+
+
+def pretraining_samples(log, model):
+    """Training data for the network from a recorded closed-loop run.
+
+    The target of drive i is the torque that the nominal model fails to explain,
+    d_hat = tau - tau_model(theta, theta_dot, theta_ddot) over each hold interval (the torque is held over
+    it): theta_ddot is the difference of the encoder rates across the interval divided by its length, and
+    theta, theta_dot are the means of the interval's end values (second order in the period). At e = 0
+    the ideal network output is exactly this mismatch (docs/control.md).
+
+    Parameters
+    ----------
+    log : list of dict
+        :attr:`ASMNN.log` of a run with ``record=True``.
+    model : NominalModel
+        The nominal model.
+
+    Returns
+    -------
+    x : ndarray (N, 3, 5)
+        Network inputs.
+    targets_Nm : ndarray (N, 3)
+        d_hat per drive.
+    """
+    if len(log) < 3:
+        raise FlexrobotError("pretraining: the recorded run has fewer than 3 samples")
+    t = np.array([r["t_s"] for r in log])
+    theta = np.array([r["theta1_rad"] for r in log])
+    theta_dot = np.array([r["theta1_dot_rad_s"] for r in log])
+    tau = np.array([r["tau_Nm"] for r in log])
+    x = np.array([r["x"] for r in log])
+    theta_ddot = np.diff(theta_dot, axis=0) / np.diff(t)[:, None]
+    theta_mid = 0.5 * (theta[1:] + theta[:-1])
+    theta_dot_mid = 0.5 * (theta_dot[1:] + theta_dot[:-1])
+    targets = np.array([tau[k] - model.torques(theta_mid[k], theta_dot_mid[k], theta_ddot[k]) for k in range(len(t) - 1)])
+    return x[:-1], targets
+
+
+@dataclass
+class PretrainResult:
+    """Outcome of :func:`fit_network` / :func:`pretrain`.
+
+    Attributes
+    ----------
+    weights : ndarray (n_hidden, 3)
+        Pretrained weights (pass as ``weights=`` to :class:`ASMNN`).
+    training : list of TrainingResult
+        One per drive (error index per step, steps to target).
+    samples : int
+        Training samples used (NS).
+    """
+
+    weights: np.ndarray
+    training: list = field(default_factory=list)
+    samples: int = 0
+
+
+def fit_network(network: RBFNetwork, x, targets, n_samples: int = DEFAULT_TRAINING_SAMPLES, seed: int = 0,
+                **train_kwargs) -> PretrainResult:
+    """Offline training of the three drives' weights by gradient descent with momentum (Eqs. 24-25).
+
+    Parameters
+    ----------
+    network : RBFNetwork
+        Gives the units (centres, widths, input scale); its weights are not changed.
+    x : array (N, 3, 5)
+        Inputs per sample and drive.
+    targets : array (N, 3)
+        Targets per sample and drive (N m).
+    n_samples : int
+        NS: at most this many samples, drawn without replacement with ``seed`` if there are more.
+    seed : int
+        Seed of the sample draw and of the training.
+    **train_kwargs
+        Passed to :func:`~flexrobot.control.rbf.train_momentum` (eta, alpha, max_steps, target_error, ...).
+
+    Returns
+    -------
+    PretrainResult
+    """
+    x = np.asarray(x, dtype=float)
+    targets = np.asarray(targets, dtype=float)
+    rng = np.random.default_rng(seed)
+    idx = np.arange(len(x)) if len(x) <= n_samples else np.sort(rng.choice(len(x), n_samples, replace=False))
+    train_kwargs.setdefault("initial_weights", np.zeros(network.n_hidden))
+    results = [train_momentum(network.hidden(x[idx, i, :]), targets[idx, i], seed=seed, **train_kwargs) for i in range(3)]
+    return PretrainResult(np.column_stack([r.weights for r in results]), results, len(idx))
+
+
+def pretrain(simulate, reference, model, n_samples: int = DEFAULT_TRAINING_SAMPLES, seed: int = 0, train=None,
+             **asmnn_kwargs) -> PretrainResult:
+    """Pretrain the network on a recorded run of the untrained ASMNN on a training trajectory.
+
+    Parameters
+    ----------
+    simulate : callable
+        ``simulate(controller)`` runs the closed loop on ``controller.reference.trajectory`` (return value
+        ignored here).
+    reference : Reference
+        The training trajectory's reference (use one that is not the test trajectory).
+    model : NominalModel
+        The nominal model.
+    n_samples, seed
+        As in :func:`fit_network`.
+    train : dict, optional
+        Keyword arguments of :func:`~flexrobot.control.rbf.train_momentum`.
+    **asmnn_kwargs
+        Parameters of the :class:`ASMNN` that records the run (n_hidden, gains, width, ...).
+
+    Returns
+    -------
+    PretrainResult
+    """
+    asmnn_kwargs.pop("weights", None)
+    controller = ASMNN(reference, model, record=True, **asmnn_kwargs)
+    simulate(controller)
+    x, targets = pretraining_samples(controller.log, model)
+    return fit_network(controller.network, x, targets, n_samples, seed, **(train or {}))

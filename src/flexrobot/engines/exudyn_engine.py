@@ -1,0 +1,585 @@
+"""Independent engine: the SPEC robot built in Exudyn (the open equivalent of the paper's ADAMS model).
+
+Two uses:
+
+* :func:`simulate_prescribed` -- "inverse dynamics by prescribed drives": the three actuated angles
+  theta_i1(t) follow the rigid inverse kinematics of a trajectory (a rheonomic coordinate constraint
+  per drive); the drive torques are the constraint reactions and the platform centre is whatever
+  the (rigid or flexible) mechanism does.
+* :class:`ExudynPlant` -- the torque-driven robot for co-simulation with a controller: drives free,
+  a constant torque per drive over each control step (``advance``), joint encoders and the platform
+  centre as measurements (``measure``).
+
+Model (see ``docs/exudyn.md``): every body is an Exudyn rigid body on an Euler-parameter node, or
+(flexible driven link) a chain of ``ObjectBeamGeometricallyExact`` elements on Euler-parameter
+nodes; joints are ``ObjectJointGeneric`` (revolute: 5 locked axes, Hooke: 3 translations + 1
+rotation); gravity acts on every body; the solver is Exudyn's implicit generalized-alpha (index 3).
+The 3D geometrically exact beam ignores ``BeamSection.dampingMatrix``, so the stiffness-proportional
+(Rayleigh beta) structural damping is added as damper-only ``ObjectConnectorRigidBodySpringDamper``
+between neighbouring beam nodes (axial, torsion and bending rates of each element).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..errors import FlexrobotError, SimulationError
+from ..kinematics import Kinematics
+from ..results import Results
+
+OUTPUT_PERIOD_S = 1e-3
+
+
+def _exudyn():
+    """Import Exudyn (and its item interface) or raise a clear FlexrobotError."""
+    try:
+        import exudyn as exu
+        import exudyn.itemInterface as eii
+        from exudyn.rigidBodyUtilities import AngularVelocity2EulerParameters_t, RotationMatrix2EulerParameters
+    except Exception as err:  # ImportError, or a broken binary
+        raise FlexrobotError(
+            f"the Exudyn engine needs the Python package 'exudyn' (pip install exudyn==1.13.6); import failed: {err}"
+        ) from None
+    return exu, eii, AngularVelocity2EulerParameters_t, RotationMatrix2EulerParameters
+
+
+def _inertia6(tensor: np.ndarray) -> list:
+    """Exudyn's 6-vector [Jxx, Jyy, Jzz, Jyz, Jxz, Jxy] of a symmetric inertia tensor."""
+    return [tensor[0, 0], tensor[1, 1], tensor[2, 2], tensor[1, 2], tensor[0, 2], tensor[0, 1]]
+
+
+def _rod_inertia(mass: float, transverse: float, axial: float, axis: np.ndarray) -> np.ndarray:
+    """Inertia tensor about the centre of an axisymmetric body with unit ``axis`` (global frame)."""
+    aa = np.outer(axis, axis)
+    return transverse * (np.eye(3) - aa) + axial * aa
+
+
+def _frame_with_z(z_axis: np.ndarray, x_hint: np.ndarray) -> np.ndarray:
+    """Right-handed rotation matrix (columns x, y, z) whose z axis is ``z_axis``, x as close as possible to ``x_hint``."""
+    z = z_axis / np.linalg.norm(z_axis)
+    x = x_hint - (x_hint @ z) * z
+    x /= np.linalg.norm(x)
+    return np.column_stack((x, np.cross(z, x), z))
+
+
+class _ExudynRobot:
+    """One Exudyn model of the robot, built around the rigid IK configuration at ``p0``.
+
+    Parameters
+    ----------
+    config : RobotConfig
+    p0 : array (3,)
+        Platform centre of the reference (undeformed) configuration.
+    rigid : bool
+        Rigid driven links (uniform solid cylinders) instead of beam elements.
+    elements : int
+        Beam elements per driven link (flexible model).
+    drive_offsets : callable or None
+        Object with ``angles(t)`` (theta_1 - theta_1(reference), 3) and ``rates(t)`` (3): prescribed drives.
+        None: drives are held at the reference angles by the same constraints (torque mode; the
+        constraints are released by :meth:`release_drives`).
+    theta_dot0, p_dot0 : arrays or None
+        Initial joint rates (3x3) and platform velocity for a rigid initial velocity field.
+    """
+
+    def __init__(self, config, p0, rigid, elements, drive_offsets=None, theta_dot0=None, p_dot0=None):
+        exu, eii, ep_t, rot2ep = _exudyn()
+        self.exu, self.eii = exu, eii
+        self.config = config
+        self.rigid = bool(rigid)
+        self.elements = None if rigid else int(elements)
+        if not self.rigid and self.elements < 1:
+            raise FlexrobotError(f"exudyn engine: elements = {elements!r}: need at least one beam element per driven link")
+        self.kin = Kinematics(config)
+        self.p0 = np.asarray(p0, dtype=float)
+        self.theta0 = self.kin.inverse(self.p0)
+        td = np.zeros((3, 3)) if theta_dot0 is None else np.asarray(theta_dot0, dtype=float)
+        pd = np.zeros(3) if p_dot0 is None else np.asarray(p_dot0, dtype=float)
+        self._drive_offsets = drive_offsets
+        self._static_phase = False  # while True, prescribed offsets are frozen at t = 0
+
+        exu.SuppressWarnings(True)
+        self.SC = exu.SystemContainer()
+        mbs = self.mbs = self.SC.AddSystem()
+        gravity = list(config.gravity)
+        self.ground = mbs.AddObject(eii.ObjectGround())
+        n_ground = mbs.AddNode(eii.NodePointGround())
+        self._m_ground_coord = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=n_ground, coordinate=0))
+
+        def body(com, mass, inertia, v, w):
+            node = mbs.AddNode(eii.NodeRigidBodyEP(
+                referenceCoordinates=list(com) + [1.0, 0.0, 0.0, 0.0],
+                initialVelocities=list(v) + list(ep_t(w, [1.0, 0.0, 0.0, 0.0])),
+            ))
+            b = mbs.AddObject(eii.ObjectRigidBody(mass=mass, inertia=_inertia6(inertia), nodeNumber=node))
+            if mass > 0.0:
+                mm = mbs.AddMarker(eii.MarkerBodyMass(bodyNumber=b))
+                mbs.AddLoad(eii.LoadMassProportional(markerNumber=mm, loadVector=gravity))
+            return node, b, np.asarray(com, dtype=float)
+
+        def marker(b, com, point, frame):
+            """Rigid marker on body ``b`` (reference orientation = identity) at global ``point`` with global ``frame``."""
+            return mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=b, localHT=exu.HT(rotation=frame, translation=np.asarray(point) - com)))
+
+        def joint(m0, m1, axes):
+            return mbs.AddObject(eii.ObjectJointGeneric(markerNumbers=[m0, m1], constrainedAxes=axes))
+
+        revolute = [1, 1, 1, 1, 1, 0]  # free rotation about the joint frame's z axis
+        hooke = [1, 1, 1, 1, 0, 0]  # locks t_y0 . t_z1 = 0
+
+        l1, l2, l3 = config.driving_link, config.intermediate_link, config.driven_link
+        friction = config.friction
+        beta_damp = config.damping.rayleigh_beta_s
+        self.notes = []
+        if not self.rigid and config.damping.rayleigh_alpha_1_s > 0.0:
+            self.notes.append("rayleigh_alpha ignored (no mass-proportional damping of the elastic field in Exudyn's beam)")
+
+        # platform: body frame = global, centre P; payload = point mass at the centre
+        m_plat = config.platform.mass_kg + config.payload_mass_kg
+        self.platform_node, platform, _ = body(self.p0, m_plat, config.platform.inertia_kg_m2, pd, np.zeros(3))
+
+        self.drive_bodies, self.drive_constraints, self.drive_loads = [], [], []
+        self.drive_axes, self.drive_nodes, self.drive_e1 = [], [], []
+        self.tip_nodes, self.beam_nodes = [], []
+        for i, chain in enumerate(self.kin.chains):
+            th, thd = self.theta0[i], td[i]
+            e1, e2, n0, dvec = chain.directions(th)
+            a, c, dd, b_pt = chain.joint_points(th)
+            t_ax, u_ax = chain.t, chain.u
+            w1 = thd[0] * t_ax
+            w2 = (thd[0] + thd[1]) * t_ax
+            w3 = w2 + thd[2] * e2
+            v_c = np.cross(w1, c - a)
+            v_d = v_c + np.cross(w2, dd - c)
+            frame_t = np.column_stack((u_ax, np.cross(t_ax, u_ax), t_ax))  # z = t_i
+            frame_d = np.column_stack((n0, t_ax, e2))  # z = e2
+            frame_b = np.column_stack((u_ax, t_ax, np.cross(u_ax, t_ax)))  # y = t_i (a5)
+
+            # driving link: slender rod; axial inertia of a solid rod (irrelevant: it never spins about e1)
+            d1 = l1.diameter_m
+            com1 = a + 0.5 * l1.length_m * e1
+            n1, b1, com1 = body(com1, l1.mass_kg,
+                                _rod_inertia(l1.mass_kg, l1.mass_kg * l1.length_m**2 / 12.0, l1.mass_kg * d1**2 / 8.0, e1),
+                                np.cross(w1, com1 - a), w1)
+            joint(mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=self.ground, localHT=exu.HT(rotation=frame_t, translation=a))),
+                  marker(b1, com1, a, frame_t), revolute)
+            # drive: relative rotation ground -> driving link about t_i (zero at the reference angle)
+            m_rel = mbs.AddMarker(eii.MarkerBodiesRelativeRotationCoordinate(
+                bodyNumbers=[self.ground, b1], localPosition0=list(a), localPosition1=list(a - com1), axis0=list(t_ax)))
+            if drive_offsets is not None:
+                uf, uf_t = self._offset_functions(i)
+                cc = mbs.AddObject(eii.ObjectConnectorCoordinate(markerNumbers=[self._m_ground_coord, m_rel],
+                                                                 offsetUserFunction=uf, offsetUserFunction_t=uf_t))
+            else:
+                cc = mbs.AddObject(eii.ObjectConnectorCoordinate(markerNumbers=[self._m_ground_coord, m_rel]))
+            m_torque = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=b1, localPosition=[0.0, 0.0, 0.0]))
+            self.drive_loads.append(mbs.AddLoad(eii.LoadTorqueVector(markerNumber=m_torque, loadVector=[0.0, 0.0, 0.0])))
+            if friction.drive_viscous_Nm_s_rad > 0.0 or friction.drive_coulomb_Nm > 0.0:
+                cv, cc_f, eps = friction.drive_viscous_Nm_s_rad, friction.drive_coulomb_Nm, friction.coulomb_smoothing_rad_s
+
+                def drive_friction(mbs_, t, item, dq, dv, k, dmp, off, cv=cv, cc_f=cc_f, eps=eps):
+                    return cv * dv + cc_f * math.tanh(dv / eps)
+
+                mbs.AddObject(eii.ObjectConnectorCoordinateSpringDamper(
+                    markerNumbers=[self._m_ground_coord, m_rel], springForceUserFunction=drive_friction))
+            self.drive_bodies.append(b1)
+            self.drive_nodes.append(n1)
+            self.drive_constraints.append(cc)
+            self.drive_axes.append(t_ax)
+            self.drive_e1.append(e1)
+
+            # intermediate link: slender rod from C along e2
+            d2 = l2.diameter_m
+            com2 = c + 0.5 * l2.length_m * e2
+            _, b2, com2 = body(com2, l2.mass_kg,
+                               _rod_inertia(l2.mass_kg, l2.mass_kg * l2.length_m**2 / 12.0, l2.mass_kg * d2**2 / 8.0, e2),
+                               v_c + np.cross(w2, com2 - c), w2)
+            m_c1, m_c2 = marker(b1, com1, c, frame_t), marker(b2, com2, c, frame_t)
+            joint(m_c1, m_c2, revolute)
+            m_d2 = marker(b2, com2, dd, frame_d)
+            self._passive_damper(m_c1, m_c2, friction.passive_viscous_Nm_s_rad)
+
+            # driven link
+            if self.rigid:
+                d3 = l3.diameter_m
+                com3 = dd + 0.5 * l3.length_m * dvec
+                inertia3 = _rod_inertia(l3.mass_kg, l3.mass_kg * (l3.length_m**2 / 12.0 + d3**2 / 16.0),
+                                        l3.mass_kg * d3**2 / 8.0, dvec)
+                _, b3, com3 = body(com3, l3.mass_kg, inertia3, v_d + np.cross(w3, com3 - dd), w3)
+                m_d3 = marker(b3, com3, dd, frame_d)
+                m_tip = marker(b3, com3, b_pt, frame_d)
+                self.tip_nodes.append(None)
+            else:
+                nodes = self._beam(chain, th, dd, dvec, v_d, w3, rot2ep, ep_t, gravity, beta_damp)
+                self.beam_nodes.append(nodes)
+                m_d3 = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=nodes[0]))  # node frame z = e2
+                m_tip = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=nodes[-1]))
+                self.tip_nodes.append(nodes[-1])
+            joint(m_d2, m_d3, revolute)
+            self._passive_damper(m_d2, m_d3, friction.passive_viscous_Nm_s_rad)
+            # Hooke joint: a5 = t_i fixed in the platform (y axis of J0), a4 = e2 fixed in the tip (z axis of J1)
+            m_bp = marker(platform, self.p0, self.p0 + chain.platform_point, frame_b)
+            joint(m_bp, m_tip, hooke)
+
+        mbs.Assemble()
+        self.ss = self._settings()
+
+    # -- construction helpers ----------------------------------------------------------------------
+    def _offset_functions(self, i):
+        def uf(mbs, t, item, l_off):
+            return 0.0 if self._static_phase else float(self._drive_offsets.angles(t)[i])
+
+        def uf_t(mbs, t, item, l_off):
+            return 0.0 if self._static_phase else float(self._drive_offsets.rates(t)[i])
+
+        return uf, uf_t
+
+    def _passive_damper(self, m0, m1, c):
+        """Viscous friction of a passive revolute joint (rotation about the joint frame's z axis)."""
+        if c > 0.0:
+            self.mbs.AddObject(self.eii.ObjectConnectorRigidBodySpringDamper(
+                markerNumbers=[m0, m1], stiffness=np.zeros((6, 6)), damping=np.diag([0, 0, 0, 0, 0, c])))
+
+    def _beam(self, chain, th, dd, dvec, v_d, w3, rot2ep, ep_t, gravity, beta):
+        """Driven link as ``elements`` geometrically exact 3D beam elements from D along d; returns the node list."""
+        exu, eii, mbs = self.exu, self.eii, self.mbs
+        link = self.config.driven_link
+        n = self.elements
+        le = link.length_m / n
+        E, G = link.elastic_modulus_Pa, link.shear_modulus_Pa
+        A, I, J = link.area_m2, link.second_moment_m4, link.polar_moment_m4
+        nu = link.poisson_ratio
+        k_shear = 6.0 * (1.0 + nu) / (7.0 + 6.0 * nu)  # Cowper's factor of a solid circle
+        sec = exu.BeamSection()
+        sec.stiffnessMatrix = np.diag([E * A, k_shear * G * A, k_shear * G * A, G * J, E * I, E * I])
+        sec.massPerLength = link.density_kg_m3 * A
+        sec.inertia = link.density_kg_m3 * np.diag([J, I, I])
+        frame = chain.driven_frame(th)  # columns [d, e2 x d, e2]: beam axis x = d, z = e2
+        ep = list(rot2ep(frame))
+        ep_dot = list(ep_t(w3, ep))
+        nodes = []
+        for k in range(n + 1):
+            x = dd + k * le * dvec
+            v = v_d + np.cross(w3, x - dd)
+            nodes.append(mbs.AddNode(eii.NodeRigidBodyEP(referenceCoordinates=list(x) + ep,
+                                                         initialVelocities=list(v) + ep_dot)))
+        damping = beta / le * np.diag([E * A, 0.0, 0.0, G * J, E * I, E * I])
+        for k in range(n):
+            el = mbs.AddObject(eii.ObjectBeamGeometricallyExact(nodeNumbers=[nodes[k], nodes[k + 1]], length=le,
+                                                                sectionData=sec))
+            mm = mbs.AddMarker(eii.MarkerBodyMass(bodyNumber=el))
+            mbs.AddLoad(eii.LoadMassProportional(markerNumber=mm, loadVector=gravity))
+            if beta > 0.0:
+                mbs.AddObject(eii.ObjectConnectorRigidBodySpringDamper(
+                    markerNumbers=[mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=nodes[k])),
+                                   mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=nodes[k + 1]))],
+                    stiffness=np.zeros((6, 6)), damping=damping))
+        return nodes
+
+    def _settings(self):
+        ss = self.exu.SimulationSettings()
+        ss.solution.file.write = False
+        ss.solution.sensors.active = False
+        ss.timeIntegration.verboseMode = 0
+        ss.staticSolver.verboseMode = 0
+        ss.staticSolver.numberOfLoadSteps = 1
+        ss.staticSolver.newton.relativeTolerance = 1e-8
+        ss.staticSolver.newton.absoluteTolerance = 1e-6
+        ss.timeIntegration.generalizedAlpha.spectralRadius = 0.8
+        ss.timeIntegration.newton.useModifiedNewton = True
+        ss.timeIntegration.newton.relativeTolerance = 1e-8
+        ss.timeIntegration.newton.absoluteTolerance = 1e-5
+        ss.timeIntegration.adaptiveStep = True
+        ss.linearSolverType = self.exu.LinearSolverType.EigenSparse
+        return ss
+
+    # -- solving ---------------------------------------------------------------------------------
+    def solve_static(self):
+        """Static equilibrium with the drives held at their t = 0 angles; becomes the initial state.
+
+        The force residual cannot go below ~1e-7 N (round-off against the beams' axial stiffness), so the
+        absolute tolerance is loosened in steps (1e-6, 1e-5, 1e-4 N) if Newton stalls.
+        """
+        newton = self.ss.staticSolver.newton
+        self._static_phase = True
+        error = None
+        try:
+            for atol in (1e-6, 1e-5, 1e-4):
+                newton.absoluteTolerance = atol
+                try:
+                    if self.mbs.SolveStatic(self.ss, updateInitialValues=True):
+                        self.static_tolerance_N = atol
+                        return
+                except Exception as err:  # Exudyn raises SolverError when Newton fails
+                    error = err
+        finally:
+            self._static_phase = False
+        raise SimulationError(f"exudyn: static equilibrium did not converge: {error}")
+
+    def set_initial_velocities(self, v):
+        self.mbs.systemData.SetODE2Coordinates_t(v, configuration=self.exu.ConfigurationType.Initial)
+
+    # -- outputs ---------------------------------------------------------------------------------
+    def drive_torques(self, static=False) -> np.ndarray:
+        """Motor torques (N m) about +t_i from the drive constraints' multipliers.
+
+        Exudyn's static and dynamic solvers store the multipliers with opposite signs (checked against
+        the virtual-work torques in the tests): tau = -lambda after a dynamic step, +lambda after SolveStatic.
+        """
+        out = self.exu.OutputVariableType.Force
+        sign = 1.0 if static else -1.0
+        return np.array([sign * float(self.mbs.GetObjectOutput(c, out)) for c in self.drive_constraints])
+
+    def platform_position(self) -> np.ndarray:
+        return np.array(self.mbs.GetNodeOutput(self.platform_node, self.exu.OutputVariableType.Position))
+
+    def drive_angles(self):
+        """theta_i1 (rad) and their rates from the driving links' node rotations."""
+        ovt = self.exu.OutputVariableType
+        theta, rate = np.empty(3), np.empty(3)
+        for i, (node, t_ax, e1) in enumerate(zip(self.drive_nodes, self.drive_axes, self.drive_e1)):
+            rot = np.array(self.mbs.GetNodeOutput(node, ovt.RotationMatrix)).reshape(3, 3)
+            e1_now = rot @ e1
+            theta[i] = self.theta0[i, 0] + math.atan2(float(np.cross(e1, e1_now) @ t_ax), float(e1 @ e1_now))
+            rate[i] = float(np.array(self.mbs.GetNodeOutput(node, ovt.AngularVelocity)) @ t_ax)
+        return theta, rate
+
+    def set_torques(self, tau):
+        for load, t_ax, tq in zip(self.drive_loads, self.drive_axes, tau):
+            self.mbs.SetLoadParameter(load, "loadVector", list(float(tq) * t_ax))
+
+    def release_drives(self):
+        for c in self.drive_constraints:
+            self.mbs.SetObjectParameter(c, "activeConnector", False)
+
+
+class _TrajectoryDrives:
+    """theta_i1(t) - theta_i1(0) and its rate from the rigid IK of a trajectory, cached per time.
+
+    The solver asks for the offsets at every Newton iteration of a step at the same time, so one closed
+    form IK per chain and step suffices; the rates (needed only for initial accelerations) are computed
+    on demand.
+    """
+
+    def __init__(self, kin, trajectory):
+        self.kin, self.trajectory = kin, trajectory
+        th, thd, thdd = kin.joint_trajectory(*trajectory.state(0.0))
+        self.theta0, self.theta_dot0, self.theta_ddot0 = th, thd, thdd
+        self._angles, self._rates = {}, {}
+
+    def angles(self, t):
+        key = round(float(t), 12)
+        hit = self._angles.get(key)
+        if hit is None:
+            p = self.trajectory.position(key)
+            hit = np.array([self.kin.chain_ik(c, p)[0] for c in self.kin.chains]) - self.theta0[:, 0]
+            if len(self._angles) > 50000:
+                self._angles.clear()
+            self._angles[key] = hit
+        return hit
+
+    def rates(self, t):
+        key = round(float(t), 12)
+        hit = self._rates.get(key)
+        if hit is None:
+            _, thd, _ = self.kin.joint_trajectory(*self.trajectory.state(key))
+            hit = thd[:, 0]
+            if len(self._rates) > 50000:
+                self._rates.clear()
+            self._rates[key] = hit
+        return hit
+
+
+def simulate_prescribed(config, trajectory, t_end_s, rigid=False, elements=None, step_s=1e-3, load=None) -> Results:
+    """Inverse dynamics by prescribed drives in Exudyn: drive torques and the actual platform centre.
+
+    Parameters
+    ----------
+    config : RobotConfig
+    trajectory : Trajectory
+        Desired platform centre; the drives follow its rigid inverse kinematics.
+    t_end_s : float
+        End time (s); outputs every 1 ms from 0 to ``t_end_s``.
+    rigid : bool
+        Rigid driven links (True) or geometrically exact beams (False).
+    elements : int, optional
+        Beam elements per driven link (default ``config.fem.elements``); ignored if ``rigid``.
+    step_s : float
+        Time step of the generalized-alpha integrator (s).
+    load : float, optional
+        Payload factor (default: the config's).
+
+    Returns
+    -------
+    Results
+        ``tau_Nm`` (n, 3) drive torques about +t_i, ``p_m`` actual and ``pd_m`` desired platform centre.
+        The flexible model starts from the static equilibrium at the first point (sag present at t = 0).
+    """
+    if load is not None:
+        config = config.with_load(load)
+    if not (t_end_s > 0.0 and step_s > 0.0):
+        raise FlexrobotError(f"exudyn engine: t_end_s = {t_end_s!r} and step_s = {step_s!r} must be > 0")
+    if elements is None:
+        elements = config.fem.elements
+    kin = Kinematics(config)
+    n_out = int(math.floor(t_end_s / OUTPUT_PERIOD_S + 1e-9)) + 1
+    t_out = OUTPUT_PERIOD_S * np.arange(n_out)
+    # workspace and conditioning checks every 10 ms (every step's closed-form IK still refuses unreachable points)
+    kin.check_trajectory(trajectory, np.append(t_out[::10], t_out[-1]))
+    wall0 = time.perf_counter()
+    drives = _TrajectoryDrives(kin, trajectory)
+    p0, pdot0, _ = trajectory.state(0.0)
+    model = _ExudynRobot(config, p0, rigid, elements, drive_offsets=drives,
+                         theta_dot0=drives.theta_dot0, p_dot0=pdot0)
+    mbs, exu = model.mbs, model.exu
+    # static equilibrium at the first point (drives held), keeping the rigid initial velocity field
+    v0 = np.array(mbs.systemData.GetODE2Coordinates_t(configuration=exu.ConfigurationType.Initial))
+    model.solve_static()
+    model.set_initial_velocities(v0)
+    tau_static = model.drive_torques(static=True)
+    p_static = model.platform_position()
+
+    rec_t, rec_tau, rec_p = [], [], []
+
+    def post_step(mbs_, t):
+        rec_t.append(float(t))
+        rec_tau.append(model.drive_torques())
+        rec_p.append(model.platform_position())
+        return True
+
+    mbs.SetPostStepUserFunction(post_step)  # also called once at t = 0, after the initial accelerations
+    n_steps = max(1, int(math.ceil(t_end_s / step_s - 1e-9)))
+    ss = model.ss
+    ss.timeIntegration.startTime = 0.0
+    ss.timeIntegration.endTime = n_steps * step_s
+    ss.timeIntegration.numberOfSteps = n_steps
+    ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
+    try:
+        mbs.SolveDynamic(ss)
+    except Exception as err:
+        partial = _results(rec_t, rec_tau, rec_p, t_out, trajectory, {}) if rec_t else None
+        t_fail = rec_t[-1] if rec_t else 0.0
+        raise SimulationError(f"exudyn: time integration failed near t = {t_fail:.4g} s: {err}", partial) from None
+    solver = mbs.sys["dynamicSolver"]
+    info = {
+        "engine": "exudyn",
+        "config": config.name,
+        "load_factor": config.payload.load_factor,
+        "rigid": bool(rigid),
+        "elements": None if rigid else int(elements),
+        "step_s": float(step_s),
+        "steps": int(solver.it.currentStepIndex),
+        "newton_iterations": int(solver.it.newtonStepsCount),
+        "wall_s": time.perf_counter() - wall0,
+        "trajectory": getattr(trajectory, "name", "trajectory"),
+        "static_platform_m": [float(x) for x in p_static],
+        "static_torque_Nm": [float(x) for x in tau_static],
+    }
+    if model.notes:
+        info["notes"] = list(model.notes)
+    return _results(rec_t, rec_tau, rec_p, t_out, trajectory, info)
+
+
+def _results(rec_t, rec_tau, rec_p, t_out, trajectory, info) -> Results:
+    rt = np.asarray(rec_t)
+    tau = np.asarray(rec_tau)
+    p = np.asarray(rec_p)
+    keep = t_out <= rt[-1] + 1e-9
+    t_out = t_out[keep]
+    tau_o = np.column_stack([np.interp(t_out, rt, tau[:, k]) for k in range(3)])
+    p_o = np.column_stack([np.interp(t_out, rt, p[:, k]) for k in range(3)])
+    pd = np.array([trajectory.position(t) for t in t_out])
+    return Results(t_s=t_out, tau_Nm=tau_o, p_m=p_o, pd_m=pd, info=info)
+
+
+class ExudynPlant:
+    """Torque-driven robot in Exudyn for co-simulation with a controller (the Plant interface).
+
+    Parameters
+    ----------
+    config : RobotConfig
+    elements : int, optional
+        Beam elements per driven link (default ``config.fem.elements``).
+    rigid : bool
+        Rigid driven links instead of beams.
+    step_s : float
+        Integrator step (s); each :meth:`advance` is divided into steps of at most this size.
+
+    Use :meth:`reset` first, then alternate :meth:`measure` and :meth:`advance`.
+    """
+
+    def __init__(self, config, elements=None, rigid=False, step_s=1e-3):
+        _exudyn()
+        self.config = config
+        self.rigid = bool(rigid)
+        self.elements = config.fem.elements if elements is None else int(elements)
+        self.step_s = float(step_s)
+        self.model = None
+        self.t_s = 0.0
+        self.holding_torque_Nm = None
+        self._solver = None
+
+    def reset(self, p0):
+        """Rebuild the robot at platform centre ``p0``: static equilibrium with the drives held, at rest, t = 0.
+
+        Returns
+        -------
+        ndarray (3,)
+            The static holding torques (N m) about +t_i (also ``self.holding_torque_Nm``).
+        """
+        self.model = _ExudynRobot(self.config, p0, self.rigid, self.elements)
+        self.model.solve_static()
+        self.holding_torque_Nm = self.model.drive_torques(static=True)
+        self.model.release_drives()
+        self.model.set_torques(self.holding_torque_Nm)
+        self.t_s = 0.0
+        exu = self.model.exu
+        ss = self.model.ss
+        ss.timeIntegration.startTime = 0.0
+        ss.timeIntegration.endTime = 0.0
+        ss.timeIntegration.numberOfSteps = 1
+        self._solver = exu.MainSolverImplicitSecondOrder()
+        self._solver.InitializeSolver(self.model.mbs, ss)
+        return self.holding_torque_Nm.copy()
+
+    def advance(self, t_end_s, tau_Nm):
+        """Integrate from the current time to ``t_end_s`` with constant drive torques ``tau_Nm`` (3,) about +t_i."""
+        if self.model is None:
+            raise FlexrobotError("ExudynPlant: call reset(p0) before advance()")
+        tau = np.asarray(tau_Nm, dtype=float).reshape(3)
+        if not np.all(np.isfinite(tau)):
+            raise FlexrobotError(f"ExudynPlant: torques must be finite, got {tau}")
+        dt = float(t_end_s) - self.t_s
+        if dt <= 1e-12:
+            return
+        model, exu, mbs, ss = self.model, self.model.exu, self.model.mbs, self.model.ss
+        model.set_torques(tau)
+        n = max(1, int(math.ceil(dt / self.step_s - 1e-9)))
+        ss.timeIntegration.startTime = self.t_s
+        ss.timeIntegration.endTime = float(t_end_s)
+        ss.timeIntegration.numberOfSteps = n
+        try:
+            self._solver.InitializeSolverInitialConditions(mbs, ss)
+            ok = self._solver.SolveSteps(mbs, ss)
+        except Exception as err:
+            raise SimulationError(f"ExudynPlant: time integration failed between t = {self.t_s:.4g} and {t_end_s:.4g} s: {err}") from None
+        if not ok:
+            raise SimulationError(f"ExudynPlant: time integration failed between t = {self.t_s:.4g} and {t_end_s:.4g} s")
+        state = mbs.systemData.GetSystemState()
+        mbs.systemData.SetSystemState(systemStateList=state, configuration=exu.ConfigurationType.Initial)
+        mbs.systemData.SetODE2Coordinates_tt(coordinates=mbs.systemData.GetODE2Coordinates_tt(),
+                                             configuration=exu.ConfigurationType.Initial)
+        self.t_s = float(t_end_s)
+
+    def measure(self) -> dict:
+        """Current time, drive angles and rates (encoders), and the platform centre."""
+        if self.model is None:
+            raise FlexrobotError("ExudynPlant: call reset(p0) before measure()")
+        theta, rate = self.model.drive_angles()
+        return {"t_s": self.t_s, "theta1_rad": theta, "theta1_dot_rad_s": rate, "platform_m": self.model.platform_position()}
+
+
+__all__ = ["simulate_prescribed", "ExudynPlant"]

@@ -1,0 +1,119 @@
+"""Validation of the robot's dynamics: constraints, consistency of inverse and forward dynamics, energy,
+modal reduction and mesh convergence (issue 2)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from flexrobot.config import DampingConfig, default_config
+from flexrobot.dynamics import PrescribedDriveRun, RobotPlant, RunOptions, linearized_modes
+from flexrobot.errors import SimulationError, WorkspaceError
+from flexrobot.inverse_dynamics import RigidModel
+from flexrobot.trajectories import CircleTrajectory, smooth_circle
+
+CFG = default_config()
+
+
+@pytest.fixture(scope="module")
+def flexible_circle():
+    """The default flexible robot (4 elements, full FE) on the 3.5 s smooth-start circle."""
+    return PrescribedDriveRun(CFG, smooth_circle(), 3.5).run()
+
+
+def test_constraint_violation_stays_below_1e_9_m(flexible_circle):
+    assert flexible_circle.extra["constraint_error_m"].max() < 1e-9
+    assert len(flexible_circle.t_s) == 3501
+
+
+def test_torques_in_the_spec_range_and_elastic_deviation_small(flexible_circle):
+    tau = flexible_circle.tau_Nm
+    assert np.all(tau[0] > -14.5) and np.all(tau[0] < -10.0)  # SPEC: about -14 to -10 N m at rest
+    assert np.all(tau < 0)
+    dev = np.abs(flexible_circle.deviation_mm).max(axis=0)
+    assert np.all(dev > 1e-3) and np.all(dev < 0.2)  # unloaded: elastic deviation of some hundredths of mm
+
+
+def test_rigid_multipliers_equal_virtual_work_torques():
+    cfg = CFG.with_load(3)
+    res = PrescribedDriveRun(cfg, smooth_circle(), 1.0, rigid=True).run()
+    tau_vw = RigidModel(cfg).feedforward(smooth_circle(), res.t_s)
+    rms = np.sqrt(np.mean(res.tau_Nm**2, axis=0))
+    assert np.all(np.abs(res.tau_Nm - tau_vw).max(axis=0) < 1e-5 * rms)
+
+
+def test_rigid_forward_dynamics_with_inverse_dynamics_torques_returns_the_trajectory():
+    tr = smooth_circle()
+    rigid = RigidModel(CFG)
+    plant = RobotPlant(CFG, tr.position(0.0), rigid=True)
+    worst = 0.0
+    for k in range(1, 3501):
+        plant.advance(k * 1e-3, lambda t: rigid.torques_task(*tr.state(t)))
+        worst = max(worst, np.abs(plant.platform_m - tr.position(plant.t)).max())
+    assert worst < 1e-6
+
+
+def test_falling_robot_conserves_energy():
+    """Gravity, no damping, drives free: the robot falls; T + V_g + V_strain is conserved to O(h^2)."""
+    cfg = dataclasses.replace(CFG, damping=DampingConfig(0.0, 0.0))
+    drift = []
+    for h in (1e-3, 5e-4):
+        plant = RobotPlant(cfg, [0.1, 0.0, -0.7], options=RunOptions(step_s=h, rho_inf=1.0))
+        e0 = plant.energy()["total_J"]
+        errors, kinetic = [], 0.0
+        for k in range(1, 21):
+            plant.advance(k * 0.025, np.zeros(3))
+            e = plant.energy()
+            errors.append(abs(e["total_J"] - e0))
+            kinetic = max(kinetic, e["kinetic_J"])
+        drift.append(max(errors))
+    assert kinetic > 10.0  # it really fell (J)
+    assert drift[1] < 1e-3 * kinetic  # 0.05 % of the energy exchanged at h = 0.5 ms
+    assert 3.5 < drift[0] / drift[1] < 4.5  # second order
+
+
+def _max_deviation(cfg, t_end=0.6):
+    return np.abs(PrescribedDriveRun(cfg, smooth_circle(), t_end).run().deviation_mm).max(axis=0)
+
+
+def test_modal_reduction_reproduces_full_fe_deviation():
+    cfg = CFG.with_load(3)
+    full = _max_deviation(cfg)
+    reduced = _max_deviation(cfg.with_fem(modes=4))
+    assert np.all(np.abs(reduced - full) < 0.01 * full.max())
+
+
+def test_mesh_convergence_of_the_platform_deviation():
+    cfg = CFG.with_load(3)
+    dev = [_max_deviation(cfg.with_fem(elements=n)) for n in (2, 4, 8)]
+    d24, d48 = np.abs(dev[1] - dev[0]).max(), np.abs(dev[2] - dev[1]).max()
+    assert d48 < d24 or d48 < 1e-4 * dev[2].max()
+    assert d48 < 0.01 * dev[2].max()
+
+
+def test_static_sag_and_robot_frequencies_against_the_spec():
+    """SPEC section 2-4 sanity figures: sag a few tenths of mm and ~12 Hz at 5x payload, ~43 Hz unloaded."""
+    for load, f_ref in ((0, 43.0), (5, 12.0)):
+        run = PrescribedDriveRun(CFG.with_load(load), smooth_circle(), 0.01)
+        s = run.initial_state()
+        sag = np.linalg.norm(s.q[run.model.platform_slice] - smooth_circle().position(0.0)) * 1e3
+        f = linearized_modes(run.system, s.q, s.lam)
+        assert f[0] == pytest.approx(f_ref, rel=0.05)
+        if load == 5:
+            assert 0.1 < sag < 0.9
+
+
+def test_unreachable_trajectory_is_refused_before_simulating():
+    with pytest.raises(WorkspaceError, match=r"trajectory at t = .* s: chain"):
+        PrescribedDriveRun(CFG, CircleTrajectory(radius_m=0.6), 1.0)
+
+
+def test_divergence_keeps_the_results_so_far():
+    plant = RobotPlant(CFG, [0.1, 0.0, -0.7], rigid=True)
+    with pytest.raises(SimulationError, match=r"t = [0-9.]+ s"):
+        plant.advance(1.0, np.array([5e4, -5e4, 5e4]))  # absurd torques fling the robot into a singularity
+    run = PrescribedDriveRun(CFG, smooth_circle(), 0.2, rigid=True,
+                             options=RunOptions(max_constraint_error_m=1e-18))
+    with pytest.raises(SimulationError, match="constraint error") as info:
+        run.run()
+    assert info.value.partial is not None and len(info.value.partial.t_s) >= 1

@@ -1,0 +1,77 @@
+"""The assembled system: equations consistent with its energies (Lagrange), constraint Jacobian exact."""
+
+import numpy as np
+import pytest
+
+from flexrobot.config import default_config
+from flexrobot.kinematics import Kinematics
+from flexrobot.system import RobotModel
+
+
+def _state(model, cfg, seed, spread=1e-2):
+    rng = np.random.default_rng(seed)
+    p = np.array([0.05, 0.03, -0.7])
+    q = model.rigid_coordinates(Kinematics(cfg).inverse(p), p) + spread * rng.normal(size=model.n_coordinates)
+    return q, rng.normal(size=model.n_coordinates), rng.normal(size=model.n_coordinates)
+
+
+@pytest.mark.parametrize("rigid,modes", [(True, 0), (False, 0), (False, 2)])
+def test_equations_are_lagrange_equations_of_the_energies(rigid, modes):
+    """M q_ddot - F equals d/dt(dT/dq_dot) - dT/dq + dV/dq by finite differences of T and V (paper Eq. 7)."""
+    cfg = default_config().with_load(3).with_fem(elements=2, modes=modes)
+    model = RobotModel.from_config(cfg, rigid=rigid)
+    q, v, acc = _state(model, cfg, 0)
+    n = len(q)
+    eye = np.eye(n)
+
+    def kinetic(qq, vv):
+        return model.energy(qq, vv)["kinetic_J"]
+
+    def potential(qq):
+        e = model.energy(qq, np.zeros(n))
+        return e["gravity_J"] + e["strain_J"]
+
+    eps = 1e-6
+
+    def dt_dv(qq, vv):
+        return np.array([(kinetic(qq, vv + eps * e) - kinetic(qq, vv - eps * e)) / (2 * eps) for e in eye])
+
+    h = 1e-5
+    ddt = (dt_dv(q + h * v + 0.5 * h * h * acc, v + h * acc) - dt_dv(q - h * v + 0.5 * h * h * acc, v - h * acc)) / (2 * h)
+    dt_dq = np.array([(kinetic(q + eps * e, v) - kinetic(q - eps * e, v)) / (2 * eps) for e in eye])
+    dv_dq = np.array([(potential(q + eps * e) - potential(q - eps * e)) / (2 * eps) for e in eye])
+    mass, force = model.mass_matrix_and_forces(q, v)
+    for s in model.elastic_slices():  # Rayleigh damping is not in T or V
+        force[s] += model.link.damping @ v[s]
+    lagrange = ddt - dt_dq + dv_dq
+    assert np.allclose(mass @ acc - force, lagrange, rtol=1e-6, atol=1e-5 * np.abs(lagrange).max())
+    assert np.allclose(mass, mass.T, atol=1e-12 * np.abs(mass).max())
+    assert np.linalg.eigvalsh(mass).min() > 0
+
+
+@pytest.mark.parametrize("rigid", [True, False])
+def test_constraint_jacobian_against_finite_differences(rigid):
+    cfg = default_config()
+    model = RobotModel.from_config(cfg, rigid=rigid)
+    q, _, _ = _state(model, cfg, 1)
+    eps = 1e-6
+    fd = np.column_stack([(model.constraints(q + eps * e) - model.constraints(q - eps * e)) / (2 * eps)
+                          for e in np.eye(len(q))])
+    assert np.allclose(model.constraint_jacobian(q), fd, atol=1e-9)
+
+
+def test_rigid_ik_configuration_satisfies_the_closure():
+    cfg = default_config()
+    model = RobotModel.from_config(cfg)
+    p = np.array([-0.08, 0.02, -0.66])
+    q = model.rigid_coordinates(Kinematics(cfg).inverse(p), p)
+    assert np.abs(model.constraints(q)).max() < 1e-14
+    # the closure blocks the platform's rotation: with drives locked the Jacobian has full rank
+    jac = np.vstack([model.constraint_jacobian(q)[:, [i for i in range(model.n_coordinates)]]])
+    rigid = RobotModel.from_config(cfg, rigid=True)
+    qr = rigid.rigid_coordinates(Kinematics(cfg).inverse(p), p)
+    jr = rigid.constraint_jacobian(qr)
+    drives = np.zeros((3, rigid.n_coordinates))
+    drives[np.arange(3), rigid.drive_indices] = 1.0
+    assert np.linalg.matrix_rank(np.vstack((jr, drives))) == rigid.n_coordinates
+    assert np.linalg.matrix_rank(jac) == model.n_closure

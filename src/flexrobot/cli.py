@@ -157,6 +157,14 @@ def cmd_dynamics(args):
     return 0
 
 
+def cmd_paper(args):
+    from .experiments.report import write_report
+
+    report = write_report(args.out, only=args.only, progress=not args.quiet)
+    print(f"wrote {report}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="flexrobot", description=(
         "Model, simulate and control the flexible 3-chain spatial parallel robot of the paper "
@@ -205,6 +213,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=cmd_dynamics)
+
+    p = sub.add_parser("paper", help="reproduce the paper's experiments and write a Markdown report",
+                       description="Runs every experiment of the paper (model, control, cross-check) and writes "
+                                   "OUT/report.md with its figures in OUT/figures.")
+    p.add_argument("--out", default="results/paper", metavar="DIR", help="output directory (default results/paper)")
+    p.add_argument("--only", default=None, metavar="TEXT", help="run only the sections whose title contains TEXT")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    p.set_defaults(func=cmd_paper)
     return parser
 
 

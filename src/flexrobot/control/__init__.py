@@ -30,12 +30,17 @@ from .rbf import RBFNetwork, train_momentum
 from .sliding_mode import DEFAULT_BOUNDARY_LAYER_RAD_S, SlidingModeController
 
 
-def _build(cls, name, kwargs):
-    """``cls(**kwargs)`` with the registry name, refusing unknown or missing arguments with a clear message."""
+def _check_arguments(cls, name, kwargs):
+    """Refuse unknown or missing arguments of ``cls`` with a clear message (before any costly work)."""
     try:
         inspect.signature(cls).bind(**kwargs)
     except TypeError as err:
         raise FlexrobotError(f"controller '{name}': {err}") from None
+
+
+def _build(cls, name, kwargs):
+    """``cls(**kwargs)`` with the registry name."""
+    _check_arguments(cls, name, kwargs)
     controller = cls(**kwargs)
     controller.name = name
     return controller
@@ -56,8 +61,10 @@ def _pid_tuned(name, kw):
     reference, model = kw.get("reference"), kw.get("model")
     if reference is None or model is None:
         raise FlexrobotError(f"controller '{name}' needs reference= and model=")
+    _check_arguments(PIDController, name, kw)
     if tuning is None and simulate is not None:
-        tuning = tune_pid(model, reference.kinematics, simulate, trajectory, measurement=kw.get("measurement", "encoders"))
+        tuning = tune_pid(model, reference.kinematics, simulate, trajectory, measurement=kw.get("measurement", "encoders"),
+                          control_rate_hz=kw.get("control_rate_hz", 1000.0))
     if tuning is not None:
         gains = tuning.gains
     else:  # the rule alone, on the tuning trajectory
@@ -71,6 +78,7 @@ def _asmnn(name, kw, **fixed):
     simulate = kw.pop("simulate", None)
     training_trajectory = kw.pop("training_trajectory", None)
     training_reference = kw.pop("training_reference", None)
+    _check_arguments(ASMNN, name, {**kw, **fixed})
     if kw.get("weights") is None:
         if simulate is None:
             raise FlexrobotError(

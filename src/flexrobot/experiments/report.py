@@ -1,0 +1,50 @@
+"""``flexrobot paper``: run the paper's experiments and write ``results/paper/report.md``."""
+
+from __future__ import annotations
+
+import platform
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+from .. import __version__
+from . import model
+
+
+def sections():
+    """(title, function(out) -> markdown) of every experiment, in report order."""
+    return [
+        ("model: drive torques", model.torques_experiment),
+        ("model: elastic deviation", model.deviation_experiment),
+        ("model: natural frequencies", model.modes_experiment),
+    ]
+
+
+def write_report(out_dir, only=None, progress: bool = True) -> Path:
+    """Run the experiments (all, or those whose title contains ``only``) and write the report."""
+    out = Path(out_dir)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    parts = []
+    todo = [(t, f) for t, f in sections() if only is None or only in t]
+    wall0 = time.perf_counter()
+    for i, (title, func) in enumerate(todo):
+        if progress:
+            print(f"[{i + 1}/{len(todo)}] {title} ...", flush=True)
+        t0 = time.perf_counter()
+        parts.append(func(out))
+        if progress:
+            print(f"      done in {time.perf_counter() - t0:.1f} s", flush=True)
+    header = [
+        "# flexrobot: reproduction of the paper's experiments",
+        "",
+        "\"Adaptive Sliding Mode Neural Network Control and Flexible Vibration Suppression of a Flexible Spatial "
+        "Parallel Robot\", reproduced on the robot that `shared/SPEC.md` fixes (the paper gives no geometry). "
+        "The paper's values are quoted beside ours where it has them; ours need not match them.",
+        "",
+        f"flexrobot {__version__}, Python {platform.python_version()}, {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC, "
+        f"total wall time {time.perf_counter() - wall0:.0f} s. Reproduce with `make paper`.",
+        "",
+    ]
+    report = out / "report.md"
+    report.write_text("\n".join(header) + "\n" + "\n".join(parts))
+    return report

@@ -73,8 +73,11 @@ class Kinematics:
             )
         return np.array([th1, gamma - delta, th3])
 
-    def inverse(self, p) -> np.ndarray:
+    def inverse(self, p, check: bool = True) -> np.ndarray:
         """Joint angles (3x3, rad; rows = chains, columns = theta_1, theta_2, theta_3) for platform centre ``p``.
+
+        ``check=False`` skips the conditioning checks (not the reach checks), for inner loops on points
+        that were checked before.
 
         Raises
         ------
@@ -83,7 +86,8 @@ class Kinematics:
         """
         p = np.asarray(p, dtype=float)
         theta = np.array([self.chain_ik(c, p) for c in self.chains])
-        self._check_conditioning(p, theta)
+        if check:
+            self._check_conditioning(p, theta)
         return theta
 
     def _check_conditioning(self, p, theta):

@@ -57,14 +57,6 @@ def _rod_inertia(mass: float, transverse: float, axial: float, axis: np.ndarray)
     return transverse * (np.eye(3) - aa) + axial * aa
 
 
-def _frame_with_z(z_axis: np.ndarray, x_hint: np.ndarray) -> np.ndarray:
-    """Right-handed rotation matrix (columns x, y, z) whose z axis is ``z_axis``, x as close as possible to ``x_hint``."""
-    z = z_axis / np.linalg.norm(z_axis)
-    x = x_hint - (x_hint @ z) * z
-    x /= np.linalg.norm(x)
-    return np.column_stack((x, np.cross(z, x), z))
-
-
 class _ExudynRobot:
     """One Exudyn model of the robot, built around the rigid IK configuration at ``p0``.
 
@@ -77,7 +69,7 @@ class _ExudynRobot:
         Rigid driven links (uniform solid cylinders) instead of beam elements.
     elements : int
         Beam elements per driven link (flexible model).
-    drive_offsets : callable or None
+    drive_offsets : _TrajectoryDrives or None
         Object with ``angles(t)`` (theta_1 - theta_1(reference), 3) and ``rates(t)`` (3): prescribed drives.
         None: drives are held at the reference angles by the same constraints (torque mode; the
         constraints are released by :meth:`release_drives`).
@@ -101,7 +93,6 @@ class _ExudynRobot:
         self._drive_offsets = drive_offsets
         self._static_phase = False  # while True, prescribed offsets are frozen at t = 0
 
-        exu.SuppressWarnings(True)
         self.SC = exu.SystemContainer()
         mbs = self.mbs = self.SC.AddSystem()
         gravity = list(config.gravity)
@@ -293,7 +284,7 @@ class _ExudynRobot:
         ss.timeIntegration.newton.relativeTolerance = 1e-8
         ss.timeIntegration.newton.absoluteTolerance = 1e-5
         ss.timeIntegration.adaptiveStep = True
-        ss.linearSolverType = self.exu.LinearSolverType.EigenSparse
+        ss.linearSolver.solverType = self.exu.LinearSolverType.EigenSparse
         return ss
 
     # -- solving ---------------------------------------------------------------------------------
@@ -306,9 +297,12 @@ class _ExudynRobot:
         newton = self.ss.staticSolver.newton
         self._static_phase = True
         error = None
+        cfg = self.exu.config
+        printing = cfg.printToConsole
         try:
-            for atol in (1e-6, 1e-5, 1e-4):
+            for k, atol in enumerate((1e-6, 1e-5, 1e-4)):
                 newton.absoluteTolerance = atol
+                cfg.printToConsole = printing and k == 2  # Exudyn prints a failure banner; show only the last one
                 try:
                     if self.mbs.SolveStatic(self.ss, updateInitialValues=True):
                         self.static_tolerance_N = atol
@@ -316,6 +310,7 @@ class _ExudynRobot:
                 except Exception as err:  # Exudyn raises SolverError when Newton fails
                     error = err
         finally:
+            cfg.printToConsole = printing
             self._static_phase = False
         raise SimulationError(f"exudyn: static equilibrium did not converge: {error}")
 
@@ -335,6 +330,9 @@ class _ExudynRobot:
 
     def platform_position(self) -> np.ndarray:
         return np.array(self.mbs.GetNodeOutput(self.platform_node, self.exu.OutputVariableType.Position))
+
+    def platform_velocity(self) -> np.ndarray:
+        return np.array(self.mbs.GetNodeOutput(self.platform_node, self.exu.OutputVariableType.Velocity))
 
     def drive_angles(self):
         """theta_i1 (rad) and their rates from the driving links' node rotations."""
@@ -424,12 +422,12 @@ def simulate_prescribed(config, trajectory, t_end_s, rigid=False, elements=None,
         raise FlexrobotError(f"exudyn engine: t_end_s = {t_end_s!r} and step_s = {step_s!r} must be > 0")
     if elements is None:
         elements = config.fem.elements
+    wall0 = time.perf_counter()
     kin = Kinematics(config)
     n_out = int(math.floor(t_end_s / OUTPUT_PERIOD_S + 1e-9)) + 1
     t_out = OUTPUT_PERIOD_S * np.arange(n_out)
     # workspace and conditioning checks every 10 ms (every step's closed-form IK still refuses unreachable points)
     kin.check_trajectory(trajectory, np.append(t_out[::10], t_out[-1]))
-    wall0 = time.perf_counter()
     drives = _TrajectoryDrives(kin, trajectory)
     p0, pdot0, _ = trajectory.state(0.0)
     model = _ExudynRobot(config, p0, rigid, elements, drive_offsets=drives,
@@ -471,7 +469,7 @@ def simulate_prescribed(config, trajectory, t_end_s, rigid=False, elements=None,
         "rigid": bool(rigid),
         "elements": None if rigid else int(elements),
         "step_s": float(step_s),
-        "steps": int(solver.it.currentStepIndex),
+        "steps": len(rec_t) - 1,  # completed time steps (the post-step function also runs once at t = 0)
         "newton_iterations": int(solver.it.newtonStepsCount),
         "wall_s": time.perf_counter() - wall0,
         "trajectory": getattr(trajectory, "name", "trajectory"),
@@ -498,20 +496,24 @@ def _results(rec_t, rec_tau, rec_p, t_out, trajectory, info) -> Results:
 class ExudynPlant:
     """Torque-driven robot in Exudyn for co-simulation with a controller (the Plant interface).
 
+    The same interface as :class:`flexrobot.dynamics.RobotPlant`: ``advance(t_end_s, tau)``, ``measure()``,
+    ``holding_torques``, ``t``; in addition :meth:`reset` rebuilds the robot at another point.
+
     Parameters
     ----------
     config : RobotConfig
+        The true robot (payload, friction, damping included).
     elements : int, optional
         Beam elements per driven link (default ``config.fem.elements``).
     rigid : bool
         Rigid driven links instead of beams.
     step_s : float
         Integrator step (s); each :meth:`advance` is divided into steps of at most this size.
-
-    Use :meth:`reset` first, then alternate :meth:`measure` and :meth:`advance`.
+    p0 : array (3,), optional
+        If given, :meth:`reset` is called with it.
     """
 
-    def __init__(self, config, elements=None, rigid=False, step_s=1e-3):
+    def __init__(self, config, elements=None, rigid=False, step_s=1e-3, p0=None):
         _exudyn()
         self.config = config
         self.rigid = bool(rigid)
@@ -521,6 +523,17 @@ class ExudynPlant:
         self.t_s = 0.0
         self.holding_torque_Nm = None
         self._solver = None
+        if p0 is not None:
+            self.reset(p0)
+
+    @property
+    def t(self) -> float:
+        return self.t_s
+
+    @property
+    def holding_torques(self) -> np.ndarray:
+        """Static holding torques (N m) at the last :meth:`reset` point."""
+        return None if self.holding_torque_Nm is None else self.holding_torque_Nm.copy()
 
     def reset(self, p0):
         """Rebuild the robot at platform centre ``p0``: static equilibrium with the drives held, at rest, t = 0.
@@ -528,7 +541,7 @@ class ExudynPlant:
         Returns
         -------
         ndarray (3,)
-            The static holding torques (N m) about +t_i (also ``self.holding_torque_Nm``).
+            The static holding torques (N m) about +t_i (also ``self.holding_torques``).
         """
         self.model = _ExudynRobot(self.config, p0, self.rigid, self.elements)
         self.model.solve_static()
@@ -546,21 +559,34 @@ class ExudynPlant:
         return self.holding_torque_Nm.copy()
 
     def advance(self, t_end_s, tau_Nm):
-        """Integrate from the current time to ``t_end_s`` with constant drive torques ``tau_Nm`` (3,) about +t_i."""
+        """Integrate from the current time to ``t_end_s`` with drive torques about +t_i.
+
+        ``tau_Nm`` is (3,) held constant, or a function of time evaluated at the end of each step
+        (as :class:`~flexrobot.dynamics.RobotPlant` does).
+        """
         if self.model is None:
             raise FlexrobotError("ExudynPlant: call reset(p0) before advance()")
-        tau = np.asarray(tau_Nm, dtype=float).reshape(3)
-        if not np.all(np.isfinite(tau)):
-            raise FlexrobotError(f"ExudynPlant: torques must be finite, got {tau}")
         dt = float(t_end_s) - self.t_s
         if dt <= 1e-12:
             return
+        if callable(tau_Nm):
+            n = max(1, int(math.ceil(dt / self.step_s - 1e-9)))
+            t0 = self.t_s
+            for k in range(1, n + 1):
+                t1 = float(t_end_s) if k == n else t0 + k * dt / n
+                self._integrate(t1, tau_Nm(t1), 1)
+            return
+        self._integrate(float(t_end_s), tau_Nm, max(1, int(math.ceil(dt / self.step_s - 1e-9))))
+
+    def _integrate(self, t_end_s, tau_Nm, n_steps):
+        tau = np.asarray(tau_Nm, dtype=float).reshape(3)
+        if not np.all(np.isfinite(tau)):
+            raise FlexrobotError(f"ExudynPlant: torques must be finite, got {tau}")
         model, exu, mbs, ss = self.model, self.model.exu, self.model.mbs, self.model.ss
         model.set_torques(tau)
-        n = max(1, int(math.ceil(dt / self.step_s - 1e-9)))
         ss.timeIntegration.startTime = self.t_s
-        ss.timeIntegration.endTime = float(t_end_s)
-        ss.timeIntegration.numberOfSteps = n
+        ss.timeIntegration.endTime = t_end_s
+        ss.timeIntegration.numberOfSteps = n_steps
         try:
             self._solver.InitializeSolverInitialConditions(mbs, ss)
             ok = self._solver.SolveSteps(mbs, ss)
@@ -572,14 +598,24 @@ class ExudynPlant:
         mbs.systemData.SetSystemState(systemStateList=state, configuration=exu.ConfigurationType.Initial)
         mbs.systemData.SetODE2Coordinates_tt(coordinates=mbs.systemData.GetODE2Coordinates_tt(),
                                              configuration=exu.ConfigurationType.Initial)
-        self.t_s = float(t_end_s)
+        self.t_s = t_end_s
+
+    @property
+    def platform_m(self) -> np.ndarray:
+        return self.model.platform_position()
 
     def measure(self) -> dict:
-        """Current time, drive angles and rates (encoders), and the platform centre."""
+        """Current time, drive angles and rates (encoders), and the platform centre and its velocity (true values)."""
         if self.model is None:
             raise FlexrobotError("ExudynPlant: call reset(p0) before measure()")
         theta, rate = self.model.drive_angles()
-        return {"t_s": self.t_s, "theta1_rad": theta, "theta1_dot_rad_s": rate, "platform_m": self.model.platform_position()}
+        return {
+            "t_s": self.t_s,
+            "theta1_rad": theta,
+            "theta1_dot_rad_s": rate,
+            "platform_m": self.model.platform_position(),
+            "platform_dot_m_s": self.model.platform_velocity(),
+        }
 
 
 __all__ = ["simulate_prescribed", "ExudynPlant"]

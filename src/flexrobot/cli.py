@@ -157,6 +157,49 @@ def cmd_dynamics(args):
     return 0
 
 
+def cmd_simulate(args):
+    import time
+
+    from .simulation import Scenario, build_controller, simulate_closed_loop
+    from .trajectories import trajectory_by_name
+
+    cfg = _load(args)
+    out = Path(args.out)
+    trajectory = trajectory_by_name(args.trajectory)
+    scenario = Scenario(load_factor=args.load or 0.0, mass_error=args.mass_error,
+                        disturbance_Nm=args.disturbance, elements=cfg.fem.elements)
+    if args.rate > 1.0 / args.step + 1e-9:
+        raise FlexrobotError(f"control rate {args.rate:g} Hz is above the simulation rate {1.0 / args.step:g} Hz")
+    params = {"control_rate_hz": args.rate}
+    if args.measurement:
+        params["measurement"] = args.measurement
+    t0 = time.perf_counter()
+    controller = build_controller(args.controller, cfg.with_load(0.0), scenario, trajectory, **params)
+    plant = None
+    if args.engine == "exudyn":
+        from .engines.exudyn_engine import ExudynPlant
+
+        plant = ExudynPlant(scenario.plant_config(cfg.with_load(0.0)), step_s=args.step,
+                            p0=trajectory.position(0.0))
+    try:
+        res = simulate_closed_loop(cfg.with_load(0.0), controller, trajectory, args.t_end, scenario,
+                                   step_s=args.step, progress=not args.quiet, plant=plant)
+    except SimulationError as err:
+        if err.partial is not None:
+            err.partial.save(out)
+        print(f"flexrobot: simulation stopped: {err}; results up to then are in {out}", file=sys.stderr)
+        return EXIT_DIVERGED
+    res.info["engine"] = args.engine
+    res.info["wall_s"] = time.perf_counter() - t0
+    res.save(out)
+    s = res.summary()
+    print(f"wrote {out}/timeseries.csv, summary.json, torques.png, deviation.png")
+    print(f"{s['controller']}, load {s['load']:g}: max |p - p_d| (mm) "
+          + ", ".join(f"{k} {v:.4f}" for k, v in s["max_dev_mm"].items())
+          + "; RMS (mm) " + ", ".join(f"{k} {v:.4f}" for k, v in s["rms_dev_mm"].items()))
+    return 0
+
+
 def cmd_paper(args):
     from .experiments.report import write_report
 
@@ -213,6 +256,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=cmd_dynamics)
+
+    from .control import CONTROLLER_NAMES
+
+    p = sub.add_parser("simulate", help="closed-loop simulation of a controller on the flexible plant",
+                       description=("Runs a controller (it knows only a nominal rigid model with mass errors and no "
+                                    "payload) on the flexible plant (payload, friction, damping, sensor noise), "
+                                    "along a trajectory; writes timeseries.csv, summary.json and plots."))
+    _add_config(p)
+    p.add_argument("--controller", required=True, choices=CONTROLLER_NAMES, metavar="NAME",
+                   help="one of: " + ", ".join(CONTROLLER_NAMES))
+    p.add_argument("--load", type=_non_negative_float, default=0.0,
+                   help="payload on the plant, x total link mass (paper: 0, 3, 5)")
+    p.add_argument("--trajectory", default="paper-circle", choices=["paper-circle", "smooth-circle"],
+                   help="desired trajectory (default paper-circle)")
+    p.add_argument("--t-end", type=_positive_float, default=3.5, help="simulated time in s (default 3.5)")
+    p.add_argument("--mass-error", type=_non_negative_float, default=0.10,
+                   help="relative error of the nominal masses (default 0.10)")
+    p.add_argument("--disturbance", type=_non_negative_float, default=0.0,
+                   help="amplitude (N m) of a 1 Hz disturbance torque on every drive")
+    p.add_argument("--measurement", choices=["encoders", "platform"], default=None,
+                   help="error source of the controller (default: the controller's own)")
+    p.add_argument("--rate", type=_positive_float, default=1000.0, help="control rate in Hz (default 1000)")
+    p.add_argument("--step", type=_positive_float, default=1e-3, help="integrator step in s (default 0.001)")
+    p.add_argument("--elements", type=_positive_int, default=None, help="beam elements per driven link of the plant")
+    p.add_argument("--engine", choices=["flexrobot", "exudyn"], default="flexrobot",
+                   help="plant: our model (default) or Exudyn (co-simulation)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("paper", help="reproduce the paper's experiments and write a Markdown report",
                        description="Runs every experiment of the paper (model, control, cross-check) and writes "

@@ -200,6 +200,18 @@ def cmd_simulate(args):
     return 0
 
 
+def cmd_compare(args):
+    from .experiments.compare import compare_experiment
+
+    out = Path(args.out)
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    text = compare_experiment(out, t_end_s=args.t_end, loads=tuple(args.loads))
+    (out / "compare.md").write_text(text)
+    print(text)
+    print(f"wrote {out}/compare.md and figures in {out}/figures")
+    return 0
+
+
 def cmd_paper(args):
     from .experiments.report import write_report
 
@@ -285,6 +297,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("compare", help="our model against the independent Exudyn model",
+                       description=("Smooth-start circle, prescribed drives, rigid and flexible, for each load: drive "
+                                    "torques and platform deviation of both engines overlaid, a table of their "
+                                    "differences against the tolerances, and the mesh convergence of both."))
+    p.add_argument("--t-end", type=_positive_float, default=3.5, help="simulated time in s (default 3.5)")
+    p.add_argument("--loads", type=_non_negative_float, nargs="+", default=[0.0, 3.0], help="payload factors (default 0 3)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("paper", help="reproduce the paper's experiments and write a Markdown report",
                        description="Runs every experiment of the paper (model, control, cross-check) and writes "

@@ -192,9 +192,8 @@ def simulate_closed_loop(config, controller, trajectory, t_end_s: float, scenari
         log["tau"].append(np.array(tau, dtype=float))
         log["p"].append(plant.platform_m)
         log["pd"].append(trajectory.position(plant.t))
-        model = getattr(plant, "model", None)
-        if model is not None:
-            log["tip"].append(np.linalg.norm(model.tip_deflection(plant.state.q), axis=1))
+        if isinstance(plant, RobotPlant):  # our plant also tells its elastic state
+            log["tip"].append(np.linalg.norm(plant.model.tip_deflection(plant.state.q), axis=1))
             log["strain"].append(plant.energy()["strain_J"])
 
     def results(status_text):

@@ -86,3 +86,65 @@ def test_modal_basis_keeps_tip_dofs_physical():
     assert link.n_coordinates == 9
     assert np.allclose(link.tip_disp[:, :6], np.eye(6)[:3])
     assert np.allclose(link.tip_rot[:, :6], np.eye(6)[3:])
+
+
+class _SpinningLinks:
+    """The three chains without their closure: theta_1, theta_2 locked, each driven link free to spin about
+    its joint at D (theta_3) while it vibrates. No gravity, no damping."""
+
+    def __init__(self, model, locked):
+        self.model, self.locked = model, locked
+        self.n = model.n_coordinates
+        self.tangent_k, self.tangent_c = model.tangent_stiffness_damping()
+        idx = [i * model.n_chain + j for i in range(3) for j in (0, 1)]
+        self.rows = np.zeros((len(idx), self.n))
+        self.rows[np.arange(len(idx)), idx] = 1.0
+        self.idx = idx
+
+    def residual_parts(self, q, v, t, inputs=None):
+        return self.model.mass_matrix_and_forces(q, v)
+
+    def constraints(self, q, t):
+        return q[self.idx] - self.locked
+
+    def constraint_jacobian(self, q, t):
+        return self.rows
+
+
+def test_free_spinning_flexible_link_conserves_energy():
+    """A flexible link spinning at 20 rad/s about its joint while it vibrates (no gravity, no damping):
+    with rho_inf = 1 the energy error stays small and falls with h (drift stated in docs/model.md)."""
+    import dataclasses
+
+    from flexrobot.config import DampingConfig, EnvironmentConfig
+    from flexrobot.integrators import GeneralizedAlpha, IntegratorState
+
+    cfg = dataclasses.replace(CFG, environment=EnvironmentConfig((0.0, 0.0, 0.0)), damping=DampingConfig(0.0, 0.0))
+    model = RobotModel.from_config(cfg)
+    p = np.array([0.1, 0.0, -0.7])
+    q0 = model.rigid_coordinates(Kinematics(cfg).inverse(p), p)
+    v0 = np.zeros_like(q0)
+    for i, s in enumerate(model.elastic_slices()):
+        v0[i * model.n_chain + 2] = 20.0  # spin about the D joint (rad/s)
+        tip_force_N = np.array([0.0, 200.0, 100.0])  # initial deflection: the static shape under a tip force
+        q0[s] = np.linalg.solve(model.link.stiffness, model.link.tip_disp.T @ tip_force_N)
+    system = _SpinningLinks(model, q0[[i * model.n_chain + j for i in range(3) for j in (0, 1)]])
+    drifts = []
+    for h in (1e-4, 5e-5):
+        mass, force = model.mass_matrix_and_forces(q0, v0)
+        kkt = np.block([[mass, system.rows.T], [system.rows, np.zeros((6, 6))]])
+        sol = np.linalg.solve(kkt, np.concatenate((force, np.zeros(6))))
+        state = IntegratorState(0.0, q0.copy(), v0.copy(), sol[:model.n_coordinates], sol[:model.n_coordinates].copy(),
+                                sol[model.n_coordinates:])
+        integ = GeneralizedAlpha(system, h, rho_inf=1.0, tol=1e-12)
+        e0 = model.energy(state.q, state.v)["total_J"]
+        worst = 0.0
+        for _ in range(int(round(0.05 / h))):
+            state = integ.step(state)
+            worst = max(worst, abs(model.energy(state.q, state.v)["total_J"] - e0))
+        drifts.append(worst / e0)
+        assert abs(state.q[2] - q0[2]) > 0.9  # it really spun (rad)
+    # measured: 3.4e-4 and 1.05e-4 (2.5e-5 s: 4.4e-5) of the 197 J, with 2.5 J of strain energy; the order
+    # is below 2 (order reduction: the unresolved axial FE modes, up to 13 kHz, are driven by the spin)
+    assert drifts[1] < 2e-4
+    assert drifts[0] / drifts[1] > 2.5

@@ -16,36 +16,348 @@ per chain, the tip closure r_tip(q) = P + R_P r_p u_i (3 equations) and the Hook
 a4 . a5 = 0 (1 equation); with multipliers lambda the equations of motion are (paper Eq. 10)
 
     M(q) q_ddot + Phi_q^T lambda = F(q, q_dot, t) + B tau.
+
+Evaluation (docs/performance.md). All of M, F, Phi and Phi_q come from one compiled kernel
+(:func:`_evaluate_kernel`) that computes each chain's frames once and loops over the mass points. A point
+of the driven link, r = r_D + A (x_bar + N_p eta), has the Jacobian [t x (r - A_i), t x (r - C_i),
+e2 x rho, A N_p], so the chain's mass matrix splits into
+
+* the elastic-elastic block  sum m_p N_p^T N_p + sum J_p N_t,p^T N_t,p, constant (A is orthonormal): the
+  link's mass matrix in its own coordinates, precomputed once;
+* the rigid-rigid (3 x 3) and rigid-elastic (3 x n_e) blocks, sum m_p (A^T j_k)^T N_p, which depend on q:
+  they are accumulated over the non-zeros of N_p only (a Gauss point of element e touches that element's
+  DOFs; the Craig-Bampton modes are dense but few).
+
+:meth:`RobotModel.evaluate` fills a :class:`RobotData` workspace (the model itself is immutable; the
+workspace holds the preallocated buffers, as in Pinocchio's Model/Data split); the methods
+:meth:`~RobotModel.mass_matrix_and_forces`, :meth:`~RobotModel.constraints`,
+:meth:`~RobotModel.constraint_jacobian` and :meth:`~RobotModel.energy` are thin wrappers around the same
+kernel that return new arrays. ``mass_matrix_and_forces(q, ...)`` computes Phi and Phi_q in the same pass
+and keeps them for the next ``constraints(q)`` / ``constraint_jacobian(q)`` at the same q (the order in
+which the integrator asks for them).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from .bodies.flexible_link import FlexibleLinkModel, rigid_driven_link
-from .bodies.platform import PlatformModel, cardan_rate_matrix, cardan_rotation
+from .bodies.platform import (PlatformModel, cardan_rate_matrix_into, cardan_rotation_into,
+                              platform_dynamics_into)
 from .bodies.rigid_link import RodModel
 from .chain import chains_from_config
 
 CLOSURE_PER_CHAIN = 4
 
-
-def _cross(a, b):
-    """Row-wise cross product of broadcastable (..., 3) arrays."""
-    return np.stack((a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]), axis=-1)
+# layout of the kernel's scalar parameter vector
+_P_L1, _P_L2, _P_L3, _P_MP, _P_JT, _P_IT, _P_VD, _P_CD, _P_CS, _P_VP, _P_G, _P_IP = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 13
+_N_PAR = 22
 
 
-def _skew_rows(v):
-    """Cross-product matrices of each row of v (k, 3) -> (k, 3, 3)."""
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
-    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
-    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
-    return out
+@njit(cache=True)
+def _cross_into(a, b, out):
+    out[0] = a[1] * b[2] - a[2] * b[1]
+    out[1] = a[2] * b[0] - a[0] * b[2]
+    out[2] = a[0] * b[1] - a[1] * b[0]
+
+
+@njit(cache=True)
+def _dot3(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True)
+def _evaluate_kernel(geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par, q, v, tau,
+                     do_dynamics, do_constraints, mass, force, phi, phi_q, scalars):
+    """Fill M (n x n), F (n,), the chains' gravitational potential ``scalars[0]`` (if ``do_dynamics``) and
+    Phi (12,), Phi_q (12 x n) (if ``do_constraints``).
+
+    Only the entries that can be non-zero are written (the diagonal blocks of M, the chain and platform
+    columns of Phi_q's rows): the other entries of the outputs must be zero on entry.
+
+    geo (3, 4, 3): per chain u_i, t_i, A_i, r_p u_i;  rods (4, 2): driving link positions and weights,
+    intermediate link positions and weights;  pts (2, p): the driven link's Gauss points x and rho A dx;
+    nz_ptr, nz_rc, nz_val: non-zeros (component, coordinate, value) of each point's N_p;
+    m_ee (n_e, n_e): the constant elastic mass block;  kc_ptr, kc_col, kc_val (nnz, 2): the stiffness and
+    damping matrices (rows compressed, their common non-zeros);  evecs (7, n_e): tip displacement (3),
+    tip rotation (3) per coordinate, and sum J_p N_t,p;  par: scalars (see ``_P_*``).
+    """
+    ne = m_ee.shape[0]
+    nc = 3 + ne
+    ps = 3 * nc
+    l1, l2, l3 = par[_P_L1], par[_P_L2], par[_P_L3]
+    grav = par[_P_G:_P_G + 3]
+    jt_sum, it = par[_P_JT], par[_P_IT]
+    n_pts = pts.shape[1]
+
+    vec = np.empty((29, 3))  # 3-vector temporaries (views, one allocation)
+    e1, e2, n0, cpt, dpt = vec[0], vec[1], vec[2], vec[3], vec[4]
+    r, dr, rho, ub, nd = vec[5], vec[6], vec[7], vec[8], vec[9]
+    omega, avp, a_d, vp, gv = vec[10], vec[11], vec[12], vec[13], vec[14]
+    gb, tmp, tmp2, vel_e, fr = vec[15], vec[16], vec[17], vec[18], vec[19]
+    att, a5, a4, a4b, ubt = vec[20], vec[21], vec[22], vec[23], vec[24]
+    rho_t, tip, fa5, rgm = vec[25], vec[26], vec[27], vec[28]
+    mat = np.empty((8, 3, 3))  # 3x3 temporaries
+    frame = mat[0]  # columns d, y = e2 x d, e2
+    jac = mat[1]  # rows: the three rigid columns j_0, j_1, j_2 of a point's Jacobian
+    bjac = mat[2]  # rows: m_p A^T j_k
+    mrr, inertia, rot, rg, gmat = mat[3], mat[4], mat[5], mat[6], mat[7]
+
+    if do_constraints:
+        alpha = q[ps + 3:ps + 6]
+        cardan_rotation_into(alpha, rot)
+        cardan_rate_matrix_into(alpha, gmat)
+        for i in range(3):
+            for j in range(3):
+                rg[i, j] = rot[i, 0] * gmat[0, j] + rot[i, 1] * gmat[1, j] + rot[i, 2] * gmat[2, j]
+    epot = 0.0
+
+    for ch in range(3):
+        o = ch * nc
+        u, t, base = geo[ch, 0], geo[ch, 1], geo[ch, 2]
+        th1, th2, th3 = q[o], q[o + 1], q[o + 2]
+        beta = th1 + th2
+        c1, s1, cb, sb = np.cos(th1), np.sin(th1), np.cos(beta), np.sin(beta)
+        c3, s3 = np.cos(th3), np.sin(th3)
+        for k in range(3):
+            zk = 1.0 if k == 2 else 0.0
+            e1[k] = c1 * u[k] - s1 * zk
+            e2[k] = cb * u[k] - sb * zk
+            n0[k] = -sb * u[k] - cb * zk
+            frame[k, 0] = c3 * n0[k] + s3 * t[k]
+            frame[k, 1] = c3 * t[k] - s3 * n0[k]
+            frame[k, 2] = e2[k]
+            cpt[k] = base[k] + l1 * e1[k]
+            dpt[k] = cpt[k] + l2 * e2[k]
+        eta = q[o + 3:o + nc]
+
+        if do_dynamics:
+            etad = v[o + 3:o + nc]
+            w1, wb, w3 = v[o], v[o] + v[o + 1], v[o + 2]
+            for a in range(3):
+                fr[a] = 0.0
+                for b in range(3):
+                    mrr[a, b] = 0.0
+                for b in range(ne):
+                    mass[o + a, o + 3 + b] = 0.0
+            for b in range(ne):
+                force[o + 3 + b] = 0.0
+
+            # driving link (rigid rod): r = A_i + x e1
+            for k in range(rods.shape[1]):
+                x, w = rods[0, k], rods[1, k]
+                for a in range(3):
+                    dr[a] = x * e1[a]
+                    vp[a] = -x * w1 * w1 * e1[a]
+                    gv[a] = grav[a] - vp[a]
+                _cross_into(t, dr, tmp)
+                mrr[0, 0] += w * _dot3(tmp, tmp)
+                fr[0] += w * _dot3(tmp, gv)
+                epot -= w * (_dot3(base, grav) + _dot3(dr, grav))
+            # intermediate link (rigid rod): r = C_i + x e2
+            for k in range(rods.shape[1]):
+                x, w = rods[2, k], rods[3, k]
+                for a in range(3):
+                    dr[a] = l1 * e1[a] + x * e2[a]
+                    tmp2[a] = x * e2[a]
+                    vp[a] = -l1 * w1 * w1 * e1[a] - x * wb * wb * e2[a]
+                    gv[a] = grav[a] - vp[a]
+                _cross_into(t, dr, tmp)
+                _cross_into(t, tmp2, r)
+                mrr[0, 0] += w * _dot3(tmp, tmp)
+                mrr[0, 1] += w * _dot3(tmp, r)
+                mrr[1, 1] += w * _dot3(r, r)
+                fr[0] += w * _dot3(tmp, gv)
+                fr[1] += w * _dot3(r, gv)
+                epot -= w * (_dot3(base, grav) + _dot3(dr, grav))
+            mrr[1, 0] = mrr[0, 1]
+
+            # driven link: r = D_i + rho, rho = A (x_bar + N_p eta)
+            for a in range(3):
+                omega[a] = wb * t[a] + w3 * e2[a]
+                avp[a] = w3 * wb * n0[a]
+                a_d[a] = -l1 * w1 * w1 * e1[a] - l2 * wb * wb * e2[a]
+            for p in range(n_pts):
+                x, w = pts[0, p], pts[1, p]
+                ub[0], ub[1], ub[2] = x, 0.0, 0.0
+                nd[0], nd[1], nd[2] = 0.0, 0.0, 0.0
+                for z in range(nz_ptr[p], nz_ptr[p + 1]):
+                    comp, col, val = nz_rc[z, 0], nz_rc[z, 1], nz_val[z]
+                    ub[comp] += val * eta[col]
+                    nd[comp] += val * etad[col]
+                for a in range(3):
+                    rho[a] = frame[a, 0] * ub[0] + frame[a, 1] * ub[1] + frame[a, 2] * ub[2]
+                    vel_e[a] = frame[a, 0] * nd[0] + frame[a, 1] * nd[1] + frame[a, 2] * nd[2]
+                    r[a] = dpt[a] + rho[a]
+                    dr[a] = r[a] - base[a]
+                    tmp2[a] = r[a] - cpt[a]
+                _cross_into(t, dr, jac[0])
+                _cross_into(t, tmp2, jac[1])
+                _cross_into(e2, rho, jac[2])
+                # velocity-product acceleration: a_D + alpha x rho + omega x (omega x rho) + 2 omega x (A N eta_dot)
+                _cross_into(avp, rho, vp)
+                _cross_into(omega, rho, tmp)
+                _cross_into(omega, tmp, tmp2)
+                _cross_into(omega, vel_e, tmp)
+                for a in range(3):
+                    vp[a] += a_d[a] + tmp2[a] + 2.0 * tmp[a]
+                    gv[a] = grav[a] - vp[a]
+                for a in range(3):
+                    for b in range(a, 3):
+                        mrr[a, b] += w * _dot3(jac[a], jac[b])
+                    fr[a] += w * _dot3(jac[a], gv)
+                epot -= w * _dot3(r, grav)
+                if ne:
+                    for k in range(3):
+                        for b in range(3):
+                            bjac[k, b] = w * (frame[0, b] * jac[k, 0] + frame[1, b] * jac[k, 1]
+                                              + frame[2, b] * jac[k, 2])
+                    for b in range(3):
+                        gb[b] = w * (frame[0, b] * gv[0] + frame[1, b] * gv[1] + frame[2, b] * gv[2])
+                    for z in range(nz_ptr[p], nz_ptr[p + 1]):
+                        comp, col, val = nz_rc[z, 0], nz_rc[z, 1], nz_val[z]
+                        mass[o, o + 3 + col] += bjac[0, comp] * val
+                        mass[o + 1, o + 3 + col] += bjac[1, comp] * val
+                        mass[o + 2, o + 3 + col] += bjac[2, comp] * val
+                        force[o + 3 + col] += gb[comp] * val
+            for a in range(3):
+                for b in range(a):
+                    mrr[a, b] = mrr[b, a]
+
+            # rotary inertia of the sections: torsion (spin s3 beta_dot + N_t eta_dot) and transverse
+            twist = evecs[6]
+            s_sum = jt_sum * s3 * wb
+            for b in range(ne):
+                s_sum += twist[b] * etad[b]
+            rate = c3 * w3 * wb
+            for a in range(2):
+                for b in range(2):
+                    mrr[a, b] += s3 * s3 * jt_sum + it * c3 * c3
+                fr[a] -= rate * s3 * jt_sum + c3 * w3 * s_sum - 2.0 * it * c3 * s3 * w3 * wb
+            mrr[2, 2] += it
+            fr[2] += c3 * wb * s_sum - it * c3 * s3 * wb * wb
+            for b in range(ne):
+                mass[o, o + 3 + b] += s3 * twist[b]
+                mass[o + 1, o + 3 + b] += s3 * twist[b]
+                force[o + 3 + b] -= rate * twist[b]
+
+            # elastic and Rayleigh damping forces (constant matrices in the floating frame)
+            for a in range(ne):
+                s = 0.0
+                for z in range(kc_ptr[a], kc_ptr[a + 1]):
+                    b = kc_col[z]
+                    s += kc_val[z, 0] * eta[b] + kc_val[z, 1] * etad[b]
+                force[o + 3 + a] -= s
+            # joint friction and drive torque
+            fr[0] -= par[_P_VD] * v[o]
+            if par[_P_CD] > 0.0:
+                fr[0] -= par[_P_CD] * np.tanh(v[o] / par[_P_CS])
+            fr[1] -= par[_P_VP] * v[o + 1]
+            fr[2] -= par[_P_VP] * v[o + 2]
+            fr[0] += tau[ch]
+
+            for a in range(3):
+                force[o + a] = fr[a]
+                for b in range(3):
+                    mass[o + a, o + b] = mrr[a, b]
+                for b in range(ne):
+                    mass[o + 3 + b, o + a] = mass[o + a, o + 3 + b]
+            for a in range(ne):
+                for b in range(ne):
+                    mass[o + 3 + a, o + 3 + b] = m_ee[a, b]
+
+        if do_constraints:
+            ubt[0], ubt[1], ubt[2] = l3, 0.0, 0.0
+            r0, r1 = 0.0, 0.0
+            for b in range(ne):
+                ubt[0] += evecs[0, b] * eta[b]
+                ubt[1] += evecs[1, b] * eta[b]
+                ubt[2] += evecs[2, b] * eta[b]
+                r0 += evecs[3, b] * eta[b]
+                r1 += evecs[4, b] * eta[b]
+            a4b[0], a4b[1], a4b[2] = r1, -r0, 1.0  # (e_z + theta x e_z)
+            for a in range(3):
+                rho_t[a] = frame[a, 0] * ubt[0] + frame[a, 1] * ubt[1] + frame[a, 2] * ubt[2]
+                a4[a] = frame[a, 0] * a4b[0] + frame[a, 1] * a4b[1] + frame[a, 2] * a4b[2]
+                tip[a] = dpt[a] + rho_t[a]
+                att[a] = rot[a, 0] * geo[ch, 3, 0] + rot[a, 1] * geo[ch, 3, 1] + rot[a, 2] * geo[ch, 3, 2]
+                a5[a] = rot[a, 0] * t[0] + rot[a, 1] * t[1] + rot[a, 2] * t[2]
+            row = CLOSURE_PER_CHAIN * ch
+            for a in range(3):
+                phi[row + a] = tip[a] - q[ps + a] - att[a]
+            phi[row + 3] = _dot3(a4, a5)
+            for a in range(3):
+                dr[a] = tip[a] - base[a]
+                tmp2[a] = tip[a] - cpt[a]
+            _cross_into(t, dr, jac[0])
+            _cross_into(t, tmp2, jac[1])
+            _cross_into(e2, rho_t, jac[2])
+            for a in range(3):
+                for k in range(3):
+                    phi_q[row + a, o + k] = jac[k, a]
+                for b in range(ne):
+                    phi_q[row + a, o + 3 + b] = (frame[a, 0] * evecs[0, b] + frame[a, 1] * evecs[1, b]
+                                                 + frame[a, 2] * evecs[2, b])
+                for b in range(3):
+                    phi_q[row + a, ps + b] = -1.0 if a == b else 0.0
+            _cross_into(t, a4, tmp)
+            hooke_beta = _dot3(tmp, a5)
+            phi_q[row + 3, o] = hooke_beta
+            phi_q[row + 3, o + 1] = hooke_beta
+            _cross_into(e2, a4, tmp)
+            phi_q[row + 3, o + 2] = _dot3(tmp, a5)
+            for b in range(3):
+                fa5[b] = frame[0, b] * a5[0] + frame[1, b] * a5[1] + frame[2, b] * a5[2]
+            for b in range(ne):
+                phi_q[row + 3, o + 3 + b] = fa5[0] * evecs[4, b] - fa5[1] * evecs[3, b]
+            phi_q[row + 3, ps:ps + 3] = 0.0
+            # d(R r)/d alpha = -skew(R r) R G, so the gap's derivative is +skew(R r) R G
+            _cross_into(a5, a4, tmp)
+            for m in range(3):
+                for a in range(3):
+                    rgm[a] = rg[a, m]
+                _cross_into(att, rgm, tmp2)  # skew(att) @ rg[:, m]
+                for a in range(3):
+                    phi_q[row + a, ps + 3 + m] = tmp2[a]
+                phi_q[row + 3, ps + 3 + m] = _dot3(tmp, rgm)
+
+    if do_dynamics:
+        scalars[0] = epot
+        for a in range(3):
+            for b in range(3):
+                inertia[a, b] = par[_P_IP + 3 * a + b]
+        platform_dynamics_into(par[_P_MP], inertia, grav, q[ps + 3:ps + 6],
+                               v[ps + 3:ps + 6], mass, force, ps)
+
+
+class RobotData:
+    """Preallocated outputs of :meth:`RobotModel.evaluate` (the mutable half of the Model/Data split).
+
+    Attributes
+    ----------
+    mass : (n, n) M(q);  force : (n,) F(q, q_dot) + B tau;  phi : (12 + extra_rows,) closure residual;
+    phi_q : (12 + extra_rows, n) its Jacobian;  gravity_potential_J : the links' gravitational potential
+    (platform excluded). The closure fills the first 12 rows of phi and phi_q; ``extra_rows`` are left to
+    the caller (e.g. the rows of prescribed drives, set once).
+    """
+
+    def __init__(self, n: int, n_closure: int, extra_rows: int = 0):
+        self.mass = np.zeros((n, n))
+        self.force = np.zeros(n)
+        self.phi = np.zeros(n_closure + extra_rows)
+        self.phi_q = np.zeros((n_closure + extra_rows, n))
+        self.scalars = np.zeros(1)
+
+    @property
+    def gravity_potential_J(self) -> float:
+        return float(self.scalars[0])
+
+
+def _as_vector(x) -> np.ndarray:
+    return np.ascontiguousarray(x, dtype=np.float64)
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,6 +382,22 @@ class RobotModel:
     tangential: np.ndarray  # (3 chains, 3) t_i
     base: np.ndarray        # (3 chains, 3) A_i
     attach: np.ndarray      # (3 chains, 3) r_p u_i in platform coordinates
+    _sizes: tuple = field(init=False, repr=False, compare=False)
+    _drive_index: np.ndarray = field(init=False, repr=False, compare=False)
+    _kernel_data: tuple = field(init=False, repr=False, compare=False)
+    _scratch: RobotData = field(init=False, repr=False, compare=False)
+    _memo: list = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        ne = self.link.n_coordinates
+        object.__setattr__(self, "_sizes", (ne, 3 + ne, 3 * (3 + ne) + 6))
+        object.__setattr__(self, "_drive_index", np.arange(3) * (3 + ne))
+        object.__setattr__(self, "_kernel_data", self._build_kernel_data())
+        # placeholders for the outputs a wrapper does not ask the kernel for (never written), and its scalars
+        object.__setattr__(self, "_scratch", RobotData(0, 0))
+        # [(q bytes, Phi, Phi_q)] of the last evaluation that computed the constraints: the integrator and
+        # the run loop ask for M, F, Phi and Phi_q at the same q one after the other
+        object.__setattr__(self, "_memo", [None])
 
     @classmethod
     def from_config(cls, config, rigid: bool = False) -> "RobotModel":
@@ -89,19 +417,62 @@ class RobotModel:
             attach=np.array([c.platform_point for c in chains]),
         )
 
+    def _build_kernel_data(self) -> tuple:
+        """The constant arrays of :func:`_evaluate_kernel`."""
+        link, ne = self.link, self.link.n_coordinates
+        geo = np.ascontiguousarray(np.stack((self.radial, self.tangential, self.base, self.attach), axis=1),
+                                   dtype=np.float64)
+        rods = np.array([self.driving.positions_m, self.driving.weights_kg,
+                         self.intermediate.positions_m, self.intermediate.weights_kg], dtype=np.float64)
+        pts = np.array([link.x_m, link.mass_weight_kg], dtype=np.float64)
+        n_disp = np.asarray(link.n_disp, dtype=np.float64)
+        nz_ptr = np.zeros(len(link.x_m) + 1, dtype=np.int64)
+        rc, val = [], []
+        for p in range(len(link.x_m)):
+            comp, col = np.nonzero(n_disp[p])
+            rc.extend(zip(comp, col))
+            val.extend(n_disp[p, comp, col])
+            nz_ptr[p + 1] = len(val)
+        nz_rc = np.array(rc, dtype=np.int64).reshape(-1, 2)
+        nz_val = np.array(val, dtype=np.float64)
+        # constant elastic-elastic block: sum m_p N_p^T N_p + sum J_p N_t,p^T N_t,p (= link.mass)
+        m_ee = (np.einsum("p,pia,pib->ab", link.mass_weight_kg, n_disp, n_disp)
+                + np.einsum("p,pa,pb->ab", link.twist_weight_kg_m2, link.n_twist, link.n_twist))
+        m_ee = np.ascontiguousarray(0.5 * (m_ee + m_ee.T), dtype=np.float64).reshape(ne, ne)
+        k_ee = np.asarray(link.stiffness, dtype=np.float64).reshape(ne, ne)
+        c_ee = np.asarray(link.damping, dtype=np.float64).reshape(ne, ne)
+        rows, cols = np.nonzero((k_ee != 0.0) | (c_ee != 0.0))
+        kc_ptr = np.searchsorted(rows, np.arange(ne + 1)).astype(np.int64)
+        kc_col = cols.astype(np.int64)
+        kc_val = np.ascontiguousarray(np.column_stack((k_ee[rows, cols], c_ee[rows, cols])), dtype=np.float64)
+        evecs = np.ascontiguousarray(np.vstack((link.tip_disp, link.tip_rot,
+                                                link.twist_weight_kg_m2 @ link.n_twist)).reshape(7, ne),
+                                     dtype=np.float64)
+        fr = self.config.friction
+        par = np.zeros(_N_PAR)
+        par[_P_L1], par[_P_L2], par[_P_L3] = self.driving.length_m, self.intermediate.length_m, link.length_m
+        par[_P_MP] = self.platform.mass_kg
+        par[_P_JT] = float(np.sum(link.twist_weight_kg_m2))
+        par[_P_IT] = link.transverse_rotary_inertia_kg_m2
+        par[_P_VD], par[_P_CD] = fr.drive_viscous_Nm_s_rad, fr.drive_coulomb_Nm
+        par[_P_CS], par[_P_VP] = fr.coulomb_smoothing_rad_s, fr.passive_viscous_Nm_s_rad
+        par[_P_G:_P_G + 3] = self.gravity
+        par[_P_IP:_P_IP + 9] = np.asarray(self.platform.inertia_kg_m2, dtype=float).ravel()
+        return (geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par, np.zeros(3))
+
     # -- sizes and indices ------------------------------------------------------------------------
     @property
     def n_elastic(self) -> int:
         """Elastic coordinates per chain."""
-        return self.link.n_coordinates
+        return self._sizes[0]
 
     @property
     def n_chain(self) -> int:
-        return 3 + self.n_elastic
+        return self._sizes[1]
 
     @property
     def n_coordinates(self) -> int:
-        return 3 * self.n_chain + 6
+        return self._sizes[2]
 
     @property
     def n_closure(self) -> int:
@@ -110,7 +481,7 @@ class RobotModel:
     @property
     def drive_indices(self) -> np.ndarray:
         """Index of theta_i1 in q for each chain."""
-        return np.arange(3) * self.n_chain
+        return self._drive_index.copy()
 
     @property
     def platform_slice(self) -> slice:
@@ -123,67 +494,28 @@ class RobotModel:
     def elastic_slices(self):
         return [slice(i * self.n_chain + 3, (i + 1) * self.n_chain) for i in range(3)]
 
-    # -- chain kinematics -------------------------------------------------------------------------
-    def _chain_frames(self, qc):
-        th1, th2, th3 = qc[:, 0:1], qc[:, 1:2], qc[:, 2:3]
-        beta = th1 + th2
-        u, t = self.radial, self.tangential
-        z = np.array([0.0, 0.0, 1.0])
-        e1 = np.cos(th1) * u - np.sin(th1) * z
-        e2 = np.cos(beta) * u - np.sin(beta) * z
-        n0 = -np.sin(beta) * u - np.cos(beta) * z
-        d = np.cos(th3) * n0 + np.sin(th3) * t
-        y = np.cos(th3) * t - np.sin(th3) * n0
-        frame = np.stack((d, y, e2), axis=2)  # columns of the driven link's floating frame
-        c = self.base + self.driving.length_m * e1
-        dpt = c + self.intermediate.length_m * e2
-        return e1, e2, n0, frame, c, dpt
+    # -- evaluation -------------------------------------------------------------------------------
+    def workspace(self, extra_rows: int = 0) -> RobotData:
+        """New preallocated buffers for :meth:`evaluate` (allocate once, reuse every step); ``extra_rows``:
+        further constraint rows after the closure's 12, which :meth:`evaluate` leaves untouched."""
+        return RobotData(self.n_coordinates, self.n_closure, extra_rows)
 
-    def _points(self, q, v):
-        """Positions, Jacobians, velocity-product accelerations and weights of every chain's mass points."""
-        nc, ne = self.n_chain, self.n_elastic
-        qc = q[: 3 * nc].reshape(3, nc)
-        vc = v[: 3 * nc].reshape(3, nc)
-        eta, eta_dot = qc[:, 3:], vc[:, 3:]
-        e1, e2, n0, frame, c, dpt = self._chain_frames(qc)
-        t = self.tangential
-        w1, wb, w3 = vc[:, 0:1], vc[:, 0:1] + vc[:, 1:2], vc[:, 2:3]
-        l1 = self.driving.length_m
+    def evaluate(self, q, v=None, tau=None, out: RobotData | None = None, dynamics: bool = True,
+                 constraints: bool = True) -> RobotData:
+        """M, F (if ``dynamics``; F includes the drive torques ``tau``, N m, None = 0) and Phi, Phi_q (if
+        ``constraints``) in one pass, written into ``out`` (a :meth:`workspace`, new if None), returned."""
+        if out is None:
+            out = self.workspace()
+        self._run_kernel(_as_vector(q), v, tau, dynamics, constraints, out.mass, out.force, out.phi, out.phi_q,
+                         out.scalars)
+        return out
 
-        x1 = self.driving.positions_m[None, :, None]
-        x2 = self.intermediate.positions_m[None, :, None]
-        r1 = self.base[:, None, :] + x1 * e1[:, None, :]
-        r2 = c[:, None, :] + x2 * e2[:, None, :]
-        ubar = np.zeros((3, len(self.link.x_m), 3))
-        ubar[:, :, 0] = self.link.x_m
-        if ne:
-            ubar += np.einsum("pia,ca->cpi", self.link.n_disp, eta)
-        rho = np.einsum("cij,cpj->cpi", frame, ubar)
-        r3 = dpt[:, None, :] + rho
-        r = np.concatenate((r1, r2, r3), axis=1)
-        n1, n2 = r1.shape[1], r2.shape[1]
-
-        jac = np.zeros((3, r.shape[1], 3, nc))
-        tt = t[:, None, :]
-        jac[:, :, :, 0] = _cross(tt, r - self.base[:, None, :])
-        jac[:, n1:, :, 1] = _cross(tt, r[:, n1:] - c[:, None, :])
-        jac[:, n1 + n2:, :, 2] = _cross(e2[:, None, :], rho)
-        if ne:
-            a_n = np.einsum("cij,pja->cpia", frame, self.link.n_disp)
-            jac[:, n1 + n2:, :, 3:] = a_n
-
-        omega = wb * t + w3 * e2
-        alpha_vp = w3 * wb * n0
-        a_d = -l1 * w1 * w1 * e1 - self.intermediate.length_m * wb * wb * e2
-        vp1 = -x1 * (w1 * w1 * e1)[:, None, :]
-        vp2 = -l1 * (w1 * w1 * e1)[:, None, :] - x2 * (wb * wb * e2)[:, None, :]
-        om = omega[:, None, :]
-        vp3 = a_d[:, None, :] + _cross(alpha_vp[:, None, :], rho) + _cross(om, _cross(om, rho))
-        if ne:
-            vp3 = vp3 + 2.0 * _cross(om, np.einsum("cpia,ca->cpi", a_n, eta_dot))
-        vp = np.concatenate((vp1, vp2, vp3), axis=1)
-        weights = np.concatenate((self.driving.weights_kg, self.intermediate.weights_kg, self.link.mass_weight_kg))
-        return r, jac, vp, weights, (e1, e2, n0, frame, c, dpt)
+    def _run_kernel(self, q, v, tau, dynamics, constraints, mass, force, phi, phi_q, scalars):
+        kd = self._kernel_data
+        v = q if v is None else _as_vector(v)
+        tau = kd[12] if tau is None else _as_vector(tau)
+        _evaluate_kernel(kd[0], kd[1], kd[2], kd[3], kd[4], kd[5], kd[6], kd[7], kd[8], kd[9], kd[10], kd[11],
+                         q, v, tau, dynamics, constraints, mass, force, phi, phi_q, scalars)
 
     # -- dynamics ---------------------------------------------------------------------------------
     def mass_matrix_and_forces(self, q, v, tau=None):
@@ -192,59 +524,11 @@ class RobotModel:
         F holds gravity, quadratic velocity (Coriolis, centrifugal) forces, elastic and Rayleigh damping
         forces of the links, joint friction and the drive torques ``tau`` (N m, about +t_i; None = 0).
         """
-        nc, ne, n = self.n_chain, self.n_elastic, self.n_coordinates
-        r, jac, vp, w, frames = self._points(q, v)
-        qc = q[: 3 * nc].reshape(3, nc)
-        vc = v[: 3 * nc].reshape(3, nc)
-
-        mass = np.zeros((n, n))
-        force = np.zeros(n)
-        jw = jac * w[None, :, None, None]
-        m_chain = np.einsum("cpia,cpib->cab", jw, jac)
-        f_chain = np.einsum("cpia,cpi->ca", jw, self.gravity - vp)
-
-        # rotary inertia of the driven link's sections: torsion (with elastic twist) and transverse
-        s3, c3 = np.sin(qc[:, 2]), np.cos(qc[:, 2])
-        wb, w3 = vc[:, 0] + vc[:, 1], vc[:, 2]
-        jt = self.link.twist_weight_kg_m2
-        a = np.zeros((3, len(jt), nc))
-        a[:, :, 0] = s3[:, None]
-        a[:, :, 1] = s3[:, None]
-        if ne:
-            a[:, :, 3:] = self.link.n_twist[None]
-        m_chain += np.einsum("p,cpa,cpb->cab", jt, a, a)
-        spin = np.einsum("cpa,ca->cp", a, vc)  # section spin rate about the link axis (rad/s)
-        s_sum = spin @ jt
-        rate = c3 * w3 * wb
-        f_chain -= rate[:, None] * np.einsum("p,cpa->ca", jt, a)
-        f_chain[:, 0] -= c3 * w3 * s_sum
-        f_chain[:, 1] -= c3 * w3 * s_sum
-        f_chain[:, 2] += c3 * wb * s_sum
-        it = self.link.transverse_rotary_inertia_kg_m2
-        m_chain[:, 0:2, 0:2] += (it * c3 * c3)[:, None, None]
-        m_chain[:, 2, 2] += it
-        f_chain[:, 0] += 2.0 * it * c3 * s3 * w3 * wb
-        f_chain[:, 1] += 2.0 * it * c3 * s3 * w3 * wb
-        f_chain[:, 2] -= it * c3 * s3 * wb * wb
-
-        if ne:
-            f_chain[:, 3:] -= qc[:, 3:] @ self.link.stiffness.T + vc[:, 3:] @ self.link.damping.T
-        fr = self.config.friction
-        f_chain[:, 0] -= fr.drive_viscous_Nm_s_rad * vc[:, 0]
-        if fr.drive_coulomb_Nm > 0.0:
-            f_chain[:, 0] -= fr.drive_coulomb_Nm * np.tanh(vc[:, 0] / fr.coulomb_smoothing_rad_s)
-        f_chain[:, 1:3] -= fr.passive_viscous_Nm_s_rad * vc[:, 1:3]
-        if tau is not None:
-            f_chain[:, 0] += tau
-
-        for i in range(3):
-            s = slice(i * nc, (i + 1) * nc)
-            mass[s, s] = m_chain[i]
-            force[s] = f_chain[i]
-        ps = slice(3 * nc, n)
-        alpha, alpha_dot = q[self.rotation_slice], v[self.rotation_slice]
-        mass[ps, ps] = self.platform.mass_matrix(alpha)
-        force[ps] = self.platform.forces(alpha, alpha_dot, self.gravity)
+        n, nk = self.n_coordinates, self.n_closure
+        mass, force, phi, phi_q = np.zeros((n, n)), np.zeros(n), np.zeros(nk), np.zeros((nk, n))
+        q = _as_vector(q)
+        self._run_kernel(q, v, tau, True, True, mass, force, phi, phi_q, self._scratch.scalars)
+        self._memo[0] = (q.tobytes(), phi, phi_q)  # the constraints at q come with the same pass
         return mass, force
 
     def tangent_stiffness_damping(self):
@@ -267,78 +551,38 @@ class RobotModel:
         return k, c
 
     # -- closure constraints ----------------------------------------------------------------------
-    def _tip(self, q):
-        nc, ne = self.n_chain, self.n_elastic
-        qc = q[: 3 * nc].reshape(3, nc)
-        e1, e2, n0, frame, c, dpt = self._chain_frames(qc)
-        ubar_tip = np.zeros((3, 3))
-        ubar_tip[:, 0] = self.link.length_m
-        a4_bar = np.zeros((3, 3))
-        a4_bar[:, 2] = 1.0
-        if ne:
-            eta = qc[:, 3:]
-            ubar_tip += eta @ self.link.tip_disp.T
-            rot = eta @ self.link.tip_rot.T
-            a4_bar[:, 0] = rot[:, 1]   # (e_z + theta x e_z) = (theta_y, -theta_x, 1)
-            a4_bar[:, 1] = -rot[:, 0]
-        rho_tip = np.einsum("cij,cj->ci", frame, ubar_tip)
-        a4 = np.einsum("cij,cj->ci", frame, a4_bar)
-        return e2, frame, c, dpt, rho_tip, a4
+    def _constraint_data(self, q):
+        """(Phi, Phi_q) at q (not to be modified): from the last evaluation if it was at the same q."""
+        q = _as_vector(q)
+        key = q.tobytes()
+        memo = self._memo[0]  # one tuple: read and replaced atomically, never modified
+        if memo is not None and memo[0] == key:
+            return memo[1], memo[2]
+        nk, s = self.n_closure, self._scratch
+        phi, phi_q = np.zeros(nk), np.zeros((nk, self.n_coordinates))
+        self._run_kernel(q, None, None, False, True, s.mass, s.force, phi, phi_q, s.scalars)
+        self._memo[0] = (key, phi, phi_q)
+        return phi, phi_q
 
     def constraints(self, q) -> np.ndarray:
         """Closure residual (12,): per chain the tip-to-platform gap (m, 3) and a4 . a5 (1)."""
-        e2, frame, c, dpt, rho_tip, a4 = self._tip(q)
-        p = q[self.platform_slice]
-        rot = cardan_rotation(q[self.rotation_slice])
-        attach = self.attach @ rot.T
-        a5 = self.tangential @ rot.T
-        gap = dpt + rho_tip - p - attach
-        hooke = np.einsum("ci,ci->c", a4, a5)
-        return np.column_stack((gap, hooke)).ravel()
+        return self._constraint_data(q)[0].copy()
 
     def constraint_jacobian(self, q) -> np.ndarray:
         """Phi_q (12 x n) of :meth:`constraints`."""
-        nc, ne, n = self.n_chain, self.n_elastic, self.n_coordinates
-        e2, frame, c, dpt, rho_tip, a4 = self._tip(q)
-        alpha = q[self.rotation_slice]
-        rot = cardan_rotation(alpha)
-        rg = rot @ cardan_rate_matrix(alpha)  # global angular velocity per alpha_dot
-        t = self.tangential
-        tip = dpt + rho_tip
-        a5 = t @ rot.T
-        attach = self.attach @ rot.T
-        out = np.zeros((3, CLOSURE_PER_CHAIN, n))
-        rows = np.arange(3)
-        cols = rows * nc
-        out[rows, :3, cols] = _cross(t, tip - self.base)
-        out[rows, :3, cols + 1] = _cross(t, tip - c)
-        out[rows, :3, cols + 2] = _cross(e2, rho_tip)
-        hooke_beta = np.einsum("ci,ci->c", _cross(t, a4), a5)
-        out[rows, 3, cols] = hooke_beta
-        out[rows, 3, cols + 1] = hooke_beta
-        out[rows, 3, cols + 2] = np.einsum("ci,ci->c", _cross(e2, a4), a5)
-        if ne:
-            fa5 = np.einsum("cij,ci->cj", frame, a5)
-            for i in range(3):
-                out[i, :3, cols[i] + 3:cols[i] + nc] = frame[i] @ self.link.tip_disp
-                out[i, 3, cols[i] + 3:cols[i] + nc] = fa5[i, 0] * self.link.tip_rot[1] - fa5[i, 1] * self.link.tip_rot[0]
-        out[:, :3, self.platform_slice] = -np.eye(3)
-        # d(R r)/d alpha = -skew(R r) R G, so the gap's derivative is +skew(R r) R G
-        out[:, :3, self.rotation_slice] = np.einsum("cij,jk->cik", _skew_rows(attach), rg)
-        out[:, 3, self.rotation_slice] = _cross(a5, a4) @ rg
-        return out.reshape(self.n_closure, n)
+        return self._constraint_data(q)[1].copy()
 
     # -- energy and outputs -----------------------------------------------------------------------
     def energy(self, q, v) -> dict:
         """Kinetic, gravitational and strain energy (J)."""
-        mass, _ = self.mass_matrix_and_forces(q, v)
-        r, _, _, w, _ = self._points(q, v)
+        data = self.evaluate(q, v, constraints=False)
+        q, v = _as_vector(q), _as_vector(v)
         p = q[self.platform_slice]
-        potential = -float(np.einsum("p,cpi,i->", w, r, self.gravity)) - self.platform.mass_kg * float(self.gravity @ p)
+        potential = data.gravity_potential_J - self.platform.mass_kg * float(self.gravity @ p)
         strain = 0.0
         for s in self.elastic_slices():
             strain += 0.5 * float(q[s] @ self.link.stiffness @ q[s])
-        kinetic = 0.5 * float(v @ mass @ v)
+        kinetic = 0.5 * float(v @ data.mass @ v)
         return {"kinetic_J": kinetic, "gravity_J": potential, "strain_J": strain,
                 "total_J": kinetic + potential + strain}
 

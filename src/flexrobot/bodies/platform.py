@@ -5,6 +5,10 @@ the robot works: the rigid mechanism keeps R_P = I, elasticity rotates it by ~1e
 angular velocity is omega_bar = G(a, b, c) [a_dot, b_dot, c_dot]. The equations follow from Kane's form
 (equivalent to Lagrange's Eq. 7 here): m (P_ddot - g) and G^T (J (G alpha_ddot + G_dot alpha_dot) +
 omega_bar x J omega_bar). The payload is a point mass at the platform centre.
+
+The formulas are written once, as compiled kernels that fill given arrays (``*_into``), so that the
+robot's assembled evaluation (:mod:`flexrobot.system`) calls the same code without allocating; the
+functions returning new arrays are thin wrappers for Python callers.
 """
 
 from __future__ import annotations
@@ -12,38 +16,96 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from ..chain import cross
+
+@njit(cache=True)
+def cardan_rotation_into(alpha, out):
+    """out (3x3) = R_x(a) R_y(b) R_z(c)."""
+    a, b, c = alpha[0], alpha[1], alpha[2]
+    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+    out[0, 0], out[0, 1], out[0, 2] = cb * cc, -cb * sc, sb
+    out[1, 0], out[1, 1], out[1, 2] = ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb
+    out[2, 0], out[2, 1], out[2, 2] = sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb
+
+
+@njit(cache=True)
+def cardan_rate_matrix_into(alpha, out):
+    """out (3x3) = G with omega_bar (body frame) = G alpha_dot."""
+    b, c = alpha[1], alpha[2]
+    cb, sb, cc, sc = np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+    out[0, 0], out[0, 1], out[0, 2] = cb * cc, sc, 0.0
+    out[1, 0], out[1, 1], out[1, 2] = -cb * sc, cc, 0.0
+    out[2, 0], out[2, 1], out[2, 2] = sb, 0.0, 1.0
+
+
+@njit(cache=True)
+def cardan_rate_product_into(alpha, alpha_dot, out):
+    """out (3,) = G_dot alpha_dot, the velocity-product part of the body angular acceleration."""
+    b, c = alpha[1], alpha[2]
+    ad, bd, cd = alpha_dot[0], alpha_dot[1], alpha_dot[2]
+    cb, sb, cc, sc = np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+    out[0] = (-sb * bd * cc - cb * sc * cd) * ad + cc * cd * bd
+    out[1] = (sb * bd * sc - cb * cc * cd) * ad - sc * cd * bd
+    out[2] = cb * bd * ad
+
+
+@njit(cache=True)
+def platform_dynamics_into(mass_kg, inertia, gravity, alpha, alpha_dot, mass_out, force_out, offset):
+    """Mass matrix (6x6) and gravity + quadratic velocity forces (6,) in (P, alpha), written into
+    ``mass_out[offset:offset+6, offset:offset+6]`` and ``force_out[offset:offset+6]``."""
+    g = np.empty((3, 3))
+    cardan_rate_matrix_into(alpha, g)
+    gd = np.empty(3)
+    cardan_rate_product_into(alpha, alpha_dot, gd)
+    o = offset
+    for i in range(6):
+        for j in range(6):
+            mass_out[o + i, o + j] = 0.0
+    for i in range(3):
+        mass_out[o + i, o + i] = mass_kg
+        force_out[o + i] = mass_kg * gravity[i]
+    w, jw, h = np.empty(3), np.empty(3), np.empty(3)
+    for i in range(3):
+        w[i] = g[i, 0] * alpha_dot[0] + g[i, 1] * alpha_dot[1] + g[i, 2] * alpha_dot[2]
+    for i in range(3):
+        jw[i] = inertia[i, 0] * w[0] + inertia[i, 1] * w[1] + inertia[i, 2] * w[2]
+        h[i] = inertia[i, 0] * gd[0] + inertia[i, 1] * gd[1] + inertia[i, 2] * gd[2]
+    h[0] += w[1] * jw[2] - w[2] * jw[1]
+    h[1] += w[2] * jw[0] - w[0] * jw[2]
+    h[2] += w[0] * jw[1] - w[1] * jw[0]
+    for i in range(3):
+        force_out[o + 3 + i] = -(g[0, i] * h[0] + g[1, i] * h[1] + g[2, i] * h[2])
+        for j in range(3):
+            s = 0.0
+            for k in range(3):
+                s += g[k, i] * (inertia[k, 0] * g[0, j] + inertia[k, 1] * g[1, j] + inertia[k, 2] * g[2, j])
+            mass_out[o + 3 + i, o + 3 + j] = s
+
+
+def _vector3(alpha) -> np.ndarray:
+    return np.ascontiguousarray(alpha, dtype=np.float64)
 
 
 def cardan_rotation(alpha: np.ndarray) -> np.ndarray:
     """R = R_x(a) R_y(b) R_z(c)."""
-    a, b, c = alpha
-    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
-    return np.array([
-        [cb * cc, -cb * sc, sb],
-        [ca * sc + sa * sb * cc, ca * cc - sa * sb * sc, -sa * cb],
-        [sa * sc - ca * sb * cc, sa * cc + ca * sb * sc, ca * cb],
-    ])
+    out = np.empty((3, 3))
+    cardan_rotation_into(_vector3(alpha), out)
+    return out
 
 
 def cardan_rate_matrix(alpha: np.ndarray) -> np.ndarray:
     """G with omega_bar (body frame) = G alpha_dot."""
-    _, b, c = alpha
-    cb, sb, cc, sc = np.cos(b), np.sin(b), np.cos(c), np.sin(c)
-    return np.array([[cb * cc, sc, 0.0], [-cb * sc, cc, 0.0], [sb, 0.0, 1.0]])
+    out = np.empty((3, 3))
+    cardan_rate_matrix_into(_vector3(alpha), out)
+    return out
 
 
 def cardan_rate_product(alpha: np.ndarray, alpha_dot: np.ndarray) -> np.ndarray:
     """G_dot alpha_dot, the velocity-product part of the body angular acceleration."""
-    _, b, c = alpha
-    ad, bd, cd = alpha_dot
-    cb, sb, cc, sc = np.cos(b), np.sin(b), np.cos(c), np.sin(c)
-    return np.array([
-        (-sb * bd * cc - cb * sc * cd) * ad + cc * cd * bd,
-        (sb * bd * sc - cb * cc * cd) * ad - sc * cd * bd,
-        cb * bd * ad,
-    ])
+    out = np.empty(3)
+    cardan_rate_product_into(_vector3(alpha), _vector3(alpha_dot), out)
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,25 +118,21 @@ class PlatformModel:
     @classmethod
     def from_config(cls, config) -> "PlatformModel":
         return cls(mass_kg=config.platform.mass_kg + config.payload_mass_kg,
-                   inertia_kg_m2=np.array(config.platform.inertia_kg_m2))
+                   inertia_kg_m2=np.array(config.platform.inertia_kg_m2, dtype=float))
+
+    def _dynamics(self, alpha, alpha_dot, gravity):
+        mass, force = np.empty((6, 6)), np.empty(6)
+        platform_dynamics_into(float(self.mass_kg), np.ascontiguousarray(self.inertia_kg_m2, dtype=np.float64),
+                               _vector3(gravity), _vector3(alpha), _vector3(alpha_dot), mass, force, 0)
+        return mass, force
 
     def mass_matrix(self, alpha: np.ndarray) -> np.ndarray:
         """6x6 mass matrix in (P, alpha)."""
-        g = cardan_rate_matrix(alpha)
-        out = np.zeros((6, 6))
-        out[:3, :3] = self.mass_kg * np.eye(3)
-        out[3:, 3:] = g.T @ self.inertia_kg_m2 @ g
-        return out
+        return self._dynamics(alpha, np.zeros(3), np.zeros(3))[0]
 
     def forces(self, alpha, alpha_dot, gravity) -> np.ndarray:
         """Gravity and quadratic velocity forces (6,) in (P, alpha)."""
-        g = cardan_rate_matrix(alpha)
-        w = g @ alpha_dot
-        jw = self.inertia_kg_m2 @ w
-        out = np.empty(6)
-        out[:3] = self.mass_kg * gravity
-        out[3:] = -g.T @ (self.inertia_kg_m2 @ cardan_rate_product(alpha, alpha_dot) + cross(w, jw))
-        return out
+        return self._dynamics(alpha, alpha_dot, gravity)[1]
 
     def kinetic_energy(self, p_dot, alpha, alpha_dot) -> float:
         w = cardan_rate_matrix(alpha) @ alpha_dot

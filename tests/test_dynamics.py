@@ -112,8 +112,7 @@ def test_divergence_keeps_the_results_so_far():
     plant = RobotPlant(CFG, [0.1, 0.0, -0.7], rigid=True)
     with pytest.raises(SimulationError, match=r"t = [0-9.]+ s"):
         plant.advance(1.0, np.array([5e4, -5e4, 5e4]))  # absurd torques fling the robot into a singularity
-    run = PrescribedDriveRun(CFG, smooth_circle(), 0.2, rigid=True,
-                             options=RunOptions(max_constraint_error_m=1e-18))
-    with pytest.raises(SimulationError, match="constraint error") as info:
+    run = PrescribedDriveRun(CFG, smooth_circle(), 0.2, options=RunOptions(newton_max_iter=1))
+    with pytest.raises(SimulationError, match="Newton did not converge") as info:
         run.run()
     assert info.value.partial is not None and len(info.value.partial.t_s) >= 1

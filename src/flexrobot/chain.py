@@ -16,13 +16,16 @@ link, its z axis is the D joint's axis e2 (and the tip Hooke axis a4).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of 3-vectors (faster than np.cross for single vectors)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    """a x b of 3-vectors, broadcast over leading dimensions (faster than np.cross for small arrays)."""
+    a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2]
+    b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack((a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1), axis=-1)
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -42,32 +45,37 @@ class ChainGeometry:
     l2_m: float
     l3_m: float
 
-    @property
+    @cached_property
     def u(self) -> np.ndarray:
         return np.array([np.cos(self.phi_rad), np.sin(self.phi_rad), 0.0])
 
-    @property
+    @cached_property
     def t(self) -> np.ndarray:
         return np.array([-np.sin(self.phi_rad), np.cos(self.phi_rad), 0.0])
 
-    @property
+    @cached_property
     def z(self) -> np.ndarray:
         return np.array([0.0, 0.0, 1.0])
 
-    @property
+    @cached_property
     def base_point(self) -> np.ndarray:
         """A_i = R_b u_i, the actuated joint (m)."""
         return self.base_radius_m * self.u
 
-    @property
+    @cached_property
     def platform_point(self) -> np.ndarray:
         """r_p u_i, the Hooke joint in platform coordinates (m)."""
         return self.platform_radius_m * self.u
 
     def directions(self, theta: np.ndarray):
-        """Unit vectors (e1, e2, n0, d) of the chain at joint angles ``theta`` = (theta_1, theta_2, theta_3)."""
+        """Unit vectors (e1, e2, n0, d) of the chain at joint angles ``theta`` = (theta_1, theta_2, theta_3).
+
+        ``theta`` may have leading dimensions (..., 3); so have the results (..., 3). The same holds for
+        :meth:`tip_jacobian` and :meth:`tip_velocity_product`.
+        """
         u, t, z = self.u, self.t, self.z
-        th1, th2, th3 = theta
+        theta = np.asarray(theta)
+        th1, th2, th3 = theta[..., 0:1], theta[..., 1:2], theta[..., 2:3]
         beta = th1 + th2
         e1 = np.cos(th1) * u - np.sin(th1) * z
         e2 = np.cos(beta) * u - np.sin(beta) * z
@@ -78,7 +86,7 @@ class ChainGeometry:
     def driven_frame(self, theta: np.ndarray) -> np.ndarray:
         """Rotation matrix of the driven link's floating frame, columns [d, e2 x d, e2]."""
         _, e2, _, d = self.directions(theta)
-        return np.column_stack((d, cross(e2, d), e2))
+        return np.stack((d, cross(e2, d), e2), axis=-1)
 
     def joint_points(self, theta: np.ndarray):
         """Points A, C, D and the undeformed tip B of the chain (m)."""
@@ -93,13 +101,14 @@ class ChainGeometry:
         e1, e2, _, d = self.directions(theta)
         t = self.t
         r2 = self.l2_m * e2 + self.l3_m * d
-        return np.column_stack((cross(t, self.l1_m * e1 + r2), cross(t, r2), cross(e2, self.l3_m * d)))
+        return np.stack((cross(t, self.l1_m * e1 + r2), cross(t, r2), cross(e2, self.l3_m * d)), axis=-1)
 
     def tip_velocity_product(self, theta: np.ndarray, theta_dot: np.ndarray) -> np.ndarray:
         """Velocity-product part of the tip acceleration, (d/dt dB/dtheta) theta_dot (m/s^2)."""
         e1, e2, n0, d = self.directions(theta)
         t = self.t
-        w1, w2, w3 = theta_dot
+        theta_dot = np.asarray(theta_dot)
+        w1, w2, w3 = theta_dot[..., 0:1], theta_dot[..., 1:2], theta_dot[..., 2:3]
         wb = w1 + w2
         omega = wb * t + w3 * e2  # angular velocity of the driven link
         alpha_vp = w3 * wb * n0

@@ -39,10 +39,20 @@ class ConstrainedSystem:
         self.tangent_k, self.tangent_c = model.tangent_stiffness_damping()
         self._drive_rows = np.zeros((3, self.n))
         self._drive_rows[np.arange(3), model.drive_indices] = 1.0
+        self._data = model.workspace(extra_rows=0 if drive is None else 3)
+        if drive is not None:
+            self._data.phi_q[model.n_closure:] = self._drive_rows
 
     @property
     def n_constraints(self) -> int:
         return self.model.n_closure + (3 if self.drive is not None else 0)
+
+    def evaluate(self, q, v, t, tau=None):
+        """M, F, Phi, Phi_q in one pass (preallocated buffers, overwritten by the next call)."""
+        data = self.model.evaluate(q, v, tau, self._data)
+        if self.drive is not None:
+            data.phi[self.model.n_closure:] = q[self.model.drive_indices] - self.drive(t)[0]
+        return data.mass, data.force, data.phi, data.phi_q
 
     def residual_parts(self, q, v, t, tau=None):
         return self.model.mass_matrix_and_forces(q, v, tau)
@@ -117,15 +127,26 @@ def static_equilibrium(system: ConstrainedSystem, q0, t0: float = 0.0, tol: floa
 
 class DriveTable:
     """Drive angles, rates and accelerations (rad, rad/s, rad/s^2) from the rigid IK of a trajectory,
-    tabulated on the time grid t_k = k h (checks every point against the workspace first).
+    tabulated on the time grid t_k = k h (checks the trajectory against the workspace first).
     """
 
     def __init__(self, kinematics: Kinematics, trajectory, step_s: float, t_end_s: float):
         self.kin, self.trajectory, self.h = kinematics, trajectory, step_s
         n = int(round(t_end_s / step_s)) + 1
-        self.table = np.empty((n, 3, 3))
-        for k in range(n):
-            self.table[k] = self._evaluate(k * step_s)
+        times = step_s * np.arange(n)
+        states = [trajectory.state(t) for t in times]
+        p, pd, pdd = (np.array([s[j] for s in states]) for j in range(3))
+        every = max(1, int(round(self.CHECK_EVERY_S / step_s)))
+        try:
+            th, thd, thdd = kinematics.joint_trajectories(p, pd, pdd, check_every=every)
+        except WorkspaceError:
+            for t in times:  # find the first bad instant, to name it
+                self._evaluate(t)
+            raise
+        self.table = np.stack((th[:, :, 0], thd[:, :, 0], thdd[:, :, 0]), axis=1)
+
+    #: The reach of every point is checked; the conditioning (an SVD) every this many seconds.
+    CHECK_EVERY_S = 0.01
 
     def _evaluate(self, t):
         p, pd, pdd = self.trajectory.state(t)
@@ -161,14 +182,18 @@ def consistent_state(system: ConstrainedSystem, q, v_guess, t, tau=None):
 
 @dataclass
 class RunOptions:
-    """Numerical settings of a run."""
+    """Numerical settings of a run.
+
+    Every step's Newton iteration meets the closure to 10 x ``newton_tol`` (m, rad) or the run stops with a
+    SimulationError, so the constraint error cannot grow unnoticed.
+    """
 
     step_s: float = 1e-3
     rho_inf: float = 0.8
     output_every: int = 1
     progress: bool = False
-    max_constraint_error_m: float = 1e-6
-    extra: dict = field(default_factory=dict)
+    newton_tol: float = 1e-10
+    newton_max_iter: int = 30
 
 
 def _rigid_state(kin: Kinematics, model: RobotModel, trajectory, t):
@@ -212,7 +237,8 @@ class PrescribedDriveRun:
         """Integrate to ``t_end_s``; on divergence raise SimulationError with the results so far."""
         opts = self.options
         t_end_s = self.t_end_s
-        integ = GeneralizedAlpha(self.system, opts.step_s, rho_inf=opts.rho_inf)
+        integ = GeneralizedAlpha(self.system, opts.step_s, rho_inf=opts.rho_inf, tol=opts.newton_tol,
+                                 max_iter=opts.newton_max_iter)
         wall0 = time.perf_counter()
         state = self.initial_state(0.0)
         n_steps = int(round(t_end_s / opts.step_s))
@@ -220,16 +246,13 @@ class PrescribedDriveRun:
         log.record(state, self.system.drive_torques(state.lam))
         bar = _progress(n_steps, opts.progress, "dynamics")
         status = "ok"
+        k = 0
         try:
             for k in range(n_steps):
                 state = integ.step(state)
                 if (k + 1) % opts.output_every == 0:
                     log.record(state, self.system.drive_torques(state.lam))
                 bar.update(1)
-                err = np.max(np.abs(self.model.constraints(state.q)))
-                if not err < opts.max_constraint_error_m:
-                    raise SimulationError(f"t = {state.t:.6g} s: constraint error {err:.3g} m exceeds "
-                                          f"{opts.max_constraint_error_m:g} m")
         except SimulationError as err:
             status = f"diverged: {err}"
             res = log.results(self._info(integ, wall0, k, status))
@@ -258,27 +281,32 @@ class PrescribedDriveRun:
 
 
 class _Log:
-    """Collects output samples."""
+    """Collects output samples (time, torques, q); positions and errors are derived at the end."""
 
     def __init__(self, model, trajectory):
         self.model, self.trajectory = model, trajectory
-        self.t, self.tau, self.p, self.pd, self.cerr, self.tip = [], [], [], [], [], []
+        self.t, self.tau, self.q = [], [], []
 
     def record(self, state, tau):
         self.t.append(state.t)
         self.tau.append(np.array(tau, dtype=float))
-        self.p.append(state.q[self.model.platform_slice].copy())
-        self.pd.append(self.trajectory.position(state.t))
-        self.cerr.append(float(np.max(np.abs(self.model.constraints(state.q)))))
-        self.tip.append(np.linalg.norm(self.model.tip_deflection(state.q), axis=1))
+        self.q.append(state.q.copy())
 
     def results(self, info) -> Results:
-        tip = np.array(self.tip).reshape(-1, 3)
-        extra = {"constraint_error_m": np.array(self.cerr)}
+        model = self.model
+        q = np.array(self.q).reshape(-1, model.n_coordinates)
+        data = model.workspace()
+        cerr = np.empty(len(q))
+        for k, qk in enumerate(q):
+            cerr[k] = np.max(np.abs(model.evaluate(qk, out=data, dynamics=False).phi))
+        extra = {"constraint_error_m": cerr}
+        nc = model.n_chain
         for i in range(3):
-            extra[f"tip_deflection{i + 1}_m"] = tip[:, i]
-        return Results(np.array(self.t), np.array(self.tau).reshape(-1, 3), np.array(self.p).reshape(-1, 3),
-                       np.array(self.pd).reshape(-1, 3), info=info, extra=extra)
+            eta = q[:, i * nc + 3:(i + 1) * nc]
+            extra[f"tip_deflection{i + 1}_m"] = np.linalg.norm(eta @ model.link.tip_disp.T, axis=1)
+        pd = np.array([self.trajectory.position(t) for t in self.t]).reshape(-1, 3)
+        return Results(np.array(self.t), np.array(self.tau).reshape(-1, 3), q[:, model.platform_slice], pd,
+                       info=info, extra=extra)
 
 
 class _NoBar:
@@ -356,7 +384,8 @@ class RobotPlant:
         zero = np.zeros(self.model.n_coordinates)
         v, acc, lam = consistent_state(self.system, q, zero, 0.0, self.holding_torques)
         self.state = IntegratorState(t=0.0, q=q, v=v, acc=acc, a=acc.copy(), lam=lam)
-        self.integrator = GeneralizedAlpha(self.system, self.options.step_s, rho_inf=self.options.rho_inf)
+        self.integrator = GeneralizedAlpha(self.system, self.options.step_s, rho_inf=self.options.rho_inf,
+                                           tol=self.options.newton_tol, max_iter=self.options.newton_max_iter)
 
     @property
     def t(self) -> float:
@@ -370,10 +399,6 @@ class RobotPlant:
             t1 = self.state.t + h
             u = np.asarray(tau(t1) if callable(tau) else tau, dtype=float)
             self.state = self.integrator.step(self.state, u)
-            err = np.max(np.abs(self.model.constraints(self.state.q)))
-            if not err < self.options.max_constraint_error_m:
-                raise SimulationError(f"t = {self.state.t:.6g} s: constraint error {err:.3g} m exceeds "
-                                      f"{self.options.max_constraint_error_m:g} m")
 
     @property
     def platform_m(self) -> np.ndarray:

@@ -34,44 +34,55 @@ class Kinematics:
 
     # -- position ---------------------------------------------------------------------------------
     def chain_ik(self, chain, p: np.ndarray) -> np.ndarray:
-        """Joint angles (theta_1, theta_2, theta_3) in rad of one chain for platform centre ``p`` (m)."""
-        b = p + chain.platform_point - chain.base_point
+        """Joint angles (theta_1, theta_2, theta_3) in rad of one chain for platform centre(s) ``p`` (m).
+
+        ``p`` may be (3,) or (N, 3); the result is (3,) or (N, 3). The first point that a chain cannot
+        reach, or that is too close to a singularity, raises WorkspaceError naming it.
+        """
+        p = np.asarray(p, dtype=float)
+        pts = p.reshape(-1, 3)
+        b = pts + chain.platform_point - chain.base_point
         l1, l2, l3 = chain.l1_m, chain.l2_m, chain.l3_m
         name = f"chain {chain.index + 1}"
-        sin3 = float(b @ chain.t) / l3
-        if abs(sin3) >= 1.0:
+        sin3 = (b @ chain.t) / l3
+        bad = np.abs(sin3) >= 1.0
+        if bad.any():
+            k = int(np.argmax(bad))
             raise WorkspaceError(
-                f"{name} cannot reach P={_fmt_point(p)}: needs a tangential offset of {abs(l3 * sin3):.3g} m, "
+                f"{name} cannot reach P={_fmt_point(pts[k])}: needs a tangential offset of {abs(l3 * sin3[k]):.3g} m, "
                 f"the driven link is {l3:.3g} m long"
             )
-        th3 = float(np.arcsin(sin3))
+        th3 = np.arcsin(sin3)
         l3c = l3 * np.cos(th3)
-        big_l = float(np.hypot(l2, l3c))
-        delta = float(np.arctan2(l3c, l2))
-        x, y = float(b @ chain.u), -float(b @ chain.z)
-        dist = float(np.hypot(x, y))
-        if dist > l1 + big_l or dist < abs(l1 - big_l):
-            bound = l1 + big_l if dist > l1 + big_l else abs(l1 - big_l)
-            word = "reach is" if dist > l1 + big_l else "minimum reach is"
+        big_l = np.hypot(l2, l3c)
+        delta = np.arctan2(l3c, l2)
+        x, y = b @ chain.u, -(b @ chain.z)
+        dist = np.hypot(x, y)
+        far, near = dist > l1 + big_l, dist < np.abs(l1 - big_l)
+        if far.any() or near.any():
+            k = int(np.argmax(far | near))
+            bound, word = (l1 + big_l[k], "reach is") if far[k] else (abs(l1 - big_l[k]), "minimum reach is")
             raise WorkspaceError(
-                f"{name} cannot reach P={_fmt_point(p)}: needs {dist:.3g} m, {word} {bound:.3g} m"
+                f"{name} cannot reach P={_fmt_point(pts[k])}: needs {dist[k]:.3g} m, {word} {bound:.3g} m"
             )
         cos_g = (dist * dist - l1 * l1 - big_l * big_l) / (2.0 * l1 * big_l)
-        gamma = float(np.arccos(np.clip(cos_g, -1.0, 1.0)))
-        th1 = float(np.arctan2(y, x) - np.arctan2(big_l * np.sin(gamma), l1 + big_l * np.cos(gamma)))
-        th1 = float(np.arctan2(np.sin(th1), np.cos(th1)))
-        if np.cos(th1) <= 0.0:
-            raise WorkspaceError(f"{name} at P={_fmt_point(p)}: the driving link would point inward (theta_1 = {np.degrees(th1):.1f} deg)")
-        if abs(np.sin(gamma)) < self.limits.min_elbow_sine:
-            raise WorkspaceError(
-                f"{name} at P={_fmt_point(p)} is too close to a singularity: elbow angle {np.degrees(gamma):.1f} deg "
-                f"(|sin| < {self.limits.min_elbow_sine})"
-            )
-        if np.cos(th3) < self.limits.min_driven_cosine:
-            raise WorkspaceError(
-                f"{name} at P={_fmt_point(p)} is too close to a singularity: theta_3 = {np.degrees(th3):.1f} deg"
-            )
-        return np.array([th1, gamma - delta, th3])
+        gamma = np.arccos(np.clip(cos_g, -1.0, 1.0))
+        th1 = np.arctan2(y, x) - np.arctan2(big_l * np.sin(gamma), l1 + big_l * np.cos(gamma))
+        th1 = np.arctan2(np.sin(th1), np.cos(th1))
+        checks = (
+            (np.cos(th1) <= 0.0, lambda k: f"the driving link would point inward (theta_1 = {np.degrees(th1[k]):.1f} deg)"),
+            (np.abs(np.sin(gamma)) < self.limits.min_elbow_sine,
+             lambda k: f"is too close to a singularity: elbow angle {np.degrees(gamma[k]):.1f} deg "
+                       f"(|sin| < {self.limits.min_elbow_sine})"),
+            (np.cos(th3) < self.limits.min_driven_cosine,
+             lambda k: f"is too close to a singularity: theta_3 = {np.degrees(th3[k]):.1f} deg"),
+        )
+        for mask, text in checks:
+            if mask.any():
+                k = int(np.argmax(mask))
+                raise WorkspaceError(f"{name} at P={_fmt_point(pts[k])} {text(k)}")
+        out = np.stack((th1, gamma - delta, th3), axis=-1)
+        return out.reshape(p.shape)
 
     def inverse(self, p, check: bool = True) -> np.ndarray:
         """Joint angles (3x3, rad; rows = chains, columns = theta_1, theta_2, theta_3) for platform centre ``p``.
@@ -85,7 +96,7 @@ class Kinematics:
             If a chain cannot reach ``p`` or ``p`` is too close to a singularity.
         """
         p = np.asarray(p, dtype=float)
-        theta = np.array([self.chain_ik(c, p) for c in self.chains])
+        theta = np.stack([self.chain_ik(c, p) for c in self.chains])
         if check:
             self._check_conditioning(p, theta)
         return theta
@@ -144,11 +155,34 @@ class Kinematics:
             out[i] = np.linalg.solve(c.tip_jacobian(th), rhs)
         return out
 
-    def joint_trajectory(self, p, p_dot, p_ddot):
-        """Joint angles, rates and accelerations (each 3x3) for a platform state."""
-        theta = self.inverse(p)
-        theta_dot = self.velocities(theta, p_dot)
-        return theta, theta_dot, self.accelerations(theta, theta_dot, p_ddot)
+    def joint_trajectory(self, p, p_dot, p_ddot, check: bool = True):
+        """Joint angles, rates and accelerations (each 3x3) for a platform state (``check``: see :meth:`inverse`)."""
+        theta = self.inverse(p, check=check)
+        theta_dot, theta_ddot = self._rates(theta, np.asarray(p_dot, dtype=float), np.asarray(p_ddot, dtype=float))
+        return theta, theta_dot, theta_ddot
+
+    def _rates(self, theta, p_dot, p_ddot):
+        """Joint rates and accelerations from A_i theta_dot = P_dot, A_i theta_ddot = P_ddot - A_i_dot theta_dot."""
+        theta_dot = np.empty_like(theta)
+        theta_ddot = np.empty_like(theta)
+        for i, c in enumerate(self.chains):
+            jac = c.tip_jacobian(theta[..., i, :])
+            theta_dot[..., i, :] = np.linalg.solve(jac, p_dot[..., None])[..., 0]
+            rhs = p_ddot - c.tip_velocity_product(theta[..., i, :], theta_dot[..., i, :])
+            theta_ddot[..., i, :] = np.linalg.solve(jac, rhs[..., None])[..., 0]
+        return theta_dot, theta_ddot
+
+    def joint_trajectories(self, p, p_dot, p_ddot, check_every: int = 10):
+        """:meth:`joint_trajectory` for N platform states at once (arrays (N, 3) -> three (N, 3, 3)).
+
+        Every point's reach is checked; the conditioning of every ``check_every``-th point and the last.
+        """
+        p = np.asarray(p, dtype=float)
+        theta = np.stack([self.chain_ik(c, p) for c in self.chains], axis=1)
+        for k in sorted(set(range(0, len(p), max(1, check_every))) | {len(p) - 1}):
+            self._check_conditioning(p[k], theta[k])
+        theta_dot, theta_ddot = self._rates(theta, np.asarray(p_dot, dtype=float), np.asarray(p_ddot, dtype=float))
+        return theta, theta_dot, theta_ddot
 
     def check_trajectory(self, trajectory, times) -> None:
         """Refuse a trajectory with an unreachable or near-singular point, naming the time and the point."""

@@ -94,3 +94,18 @@ def test_pendulum_keeps_its_length_and_energy():
     energy = np.array([0.5 * s.v @ s.v + 9.81 * s.q[1] for s in states])
     assert length_err < 1e-12
     assert np.abs(energy - energy[0]).max() < 1e-3 * 9.81
+
+
+def test_indefinite_iteration_matrix_falls_back_to_lu():
+    """x'' = 4 x with h = 1.2 s: M + K_t / beta' < 0, so the structured Cholesky path cannot be used; the
+    LU fallback must give the trapezoidal rule's own answer q1 = (q0 + h v0 + h^2 a0 / 4) / (1 - h^2)."""
+
+    class Unstable(Oscillator):
+        tangent_k = np.array([[-4.0]])
+
+        def residual_parts(self, q, v, t, inputs=None):
+            return np.eye(1), 4.0 * q
+
+    h = 1.2
+    s = _run(Unstable(), [1.0], [0.0], [4.0], [], h, h, 1.0)[-1]
+    assert s.q[0] == pytest.approx((1.0 + h * h * 4.0 / 4.0) / (1.0 - h * h), rel=1e-12)

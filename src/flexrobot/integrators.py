@@ -24,11 +24,8 @@ residual, the solve and the update of an iteration run in one compiled kernel (n
 offers ``evaluate(q, v, t, inputs) -> (M, F, Phi, Phi_q)``, one call per iteration gives all four (one pass
 over the kinematics); otherwise ``residual_parts``, ``constraints`` and ``constraint_jacobian`` are called.
 
-Optionally (``reuse_factorization = True``) the factors are kept across steps and refactored only after a
-step that needed more than ``refactor_iterations`` iterations (a step that fails with old factors is
-repeated with fresh ones). The converged q is unchanged to the tolerance, but the multipliers (the drive
-torques) then converge more slowly than the stopping test on q sees: they differ by ~1e-8 (flexible) to
-~1e-6 (rigid model) relative, against ~1e-10 with one factorisation per step. Hence it is off by default.
+The factors are not reused across steps: doing so saves 15-20 % but lets the multipliers (the drive
+torques) converge more slowly than the stopping test on q sees (1e-8 to 1e-6 relative instead of 1e-10).
 """
 
 from __future__ import annotations
@@ -463,16 +460,10 @@ class GeneralizedAlpha:
         self.gamma_p = p.gamma / (p.beta * self.h)
         self._coefficients = (p.alpha_m, p.alpha_f, p.gamma, p.beta)
         self.iterations = 0
-        #: keep the iteration matrix's factors across steps (False: factorise once per step, as Newton's
-        #: first iteration of every step; see the module docstring for what reuse costs in accuracy)
-        self.reuse_factorization = False
-        #: with reuse: refactor at the next step after a step that needed more iterations than this
-        self.refactor_iterations = 3
         #: number of factorisations of the iteration matrix so far
         self.factorizations = 0
         self._fac = None
         self._fac_args = ()
-        self._refactor = True
         self._evaluate = getattr(system, "evaluate", None)
 
     def step(self, state: IntegratorState, inputs=None) -> IntegratorState:
@@ -481,18 +472,10 @@ class GeneralizedAlpha:
         Raises SimulationError (naming the time) if the state becomes non-finite or Newton fails.
         """
         with np.errstate(over="ignore", invalid="ignore"):  # divergence is detected and reported below
-            fresh = self._refactor or self._fac is None or not self.reuse_factorization
             try:
-                out, iters = self._step(state, inputs, fresh)
+                return self._step(state, inputs)
             except _NewtonFailure as err:
-                if fresh:
-                    raise SimulationError(str(err)) from None
-                try:  # the old factorisation may be too far off: repeat the step with a fresh one
-                    out, iters = self._step(state, inputs, True)
-                except _NewtonFailure as err2:
-                    raise SimulationError(str(err2)) from None
-            self._refactor = iters > self.refactor_iterations
-            return out
+                raise SimulationError(str(err)) from None
 
     def _parts(self, q1, v1, t1, inputs):
         sys_ = self.system
@@ -527,7 +510,7 @@ class GeneralizedAlpha:
                 raise _NewtonFailure(f"t = {t1:.6g} s: the Newton iteration matrix is singular")
         self._fac_args = fac.arrays()
 
-    def _step(self, state, inputs, fresh):
+    def _step(self, state, inputs):
         h, (alpha_m, alpha_f, gamma, beta) = self.h, self._coefficients
         t1 = state.t + h
         q1, v1, a1 = _predict(_f64(state.q), _f64(state.v), _f64(state.acc), _f64(state.a), h,
@@ -539,7 +522,7 @@ class GeneralizedAlpha:
         dq_max = phi_err = np.inf
         for it in range(self.max_iter):
             mass, force, phi, phi_q = self._parts(q1, v1, t1, inputs)
-            if it == 0 and (fresh or (self._fac.n, self._fac.m) != (n, len(phi))):
+            if it == 0:
                 self._factorize(mass, phi_q, t1)
             dq_max, phi_err, finite = _newton_correction(mass, force, phi, phi_q, *self._fac_args,
                                                          self.beta_p, self.gamma_p, q1, v1, acc1, lam, sol)
@@ -554,4 +537,4 @@ class GeneralizedAlpha:
                 f"(last correction {dq_max:.3g}, constraint error {phi_err:.3g})"
             )
         a1 += (1.0 - alpha_f) / (1.0 - alpha_m) * acc1
-        return IntegratorState(t=t1, q=q1, v=v1, acc=acc1, a=a1, lam=lam), it + 1
+        return IntegratorState(t=t1, q=q1, v=v1, acc=acc1, a=a1, lam=lam)

@@ -142,6 +142,21 @@ def settling_time(t_s, error_norm_mm, floor_mm: float = 0.05) -> float:
     return float(t_s[above[-1]]) if len(above) else float(t_s[0])
 
 
+def tuning_cost(results: Results, tail_from_s: float = 1.0, tail_weight: float = 10.0) -> float:
+    """The cost by which gains are selected on the tuning trajectory (mm): the largest per-axis max
+    deviation plus ``tail_weight`` times the largest per-axis RMS deviation after ``tail_from_s``
+    (the transient's peak and the steady tracking, both of the platform centre). A run that diverged
+    (status not "ok") costs inf."""
+    if not str(results.info.get("status", "ok")).startswith("ok") or len(results.t_s) == 0:
+        return float("inf")
+    dev = results.deviation_mm
+    if not np.all(np.isfinite(dev)):
+        return float("inf")
+    tail = dev[results.t_s >= tail_from_s]
+    rms = float(np.sqrt(np.mean(tail**2, axis=0)).max()) if len(tail) else 0.0
+    return float(np.abs(dev).max()) + tail_weight * rms
+
+
 def simulate_closed_loop(config, controller, trajectory, t_end_s: float, scenario: Scenario | None = None,
                          step_s: float = 1e-3, progress: bool = False, plant=None) -> Results:
     """Run ``controller`` on the plant along ``trajectory`` for ``t_end_s``.
@@ -247,13 +262,20 @@ def simulate_closed_loop(config, controller, trajectory, t_end_s: float, scenari
 NEEDS_TRAINING_RUN = ("pid-tuned", "asmnn", "asmnn-no-sliding")
 
 
-def build_controller(name: str, config, scenario: Scenario, trajectory, training_t_end_s: float = 2.0,
+#: Default length of the training runs of :func:`build_controller` (s): the ASMNN's recording (6000 samples
+#: at 1 kHz, of which NS = 5000 are drawn), and each candidate run of the PID tuning.
+TRAINING_T_END_S = {"asmnn": 6.0, "asmnn-no-sliding": 6.0, "pid-tuned": 2.0}
+
+
+def build_controller(name: str, config, scenario: Scenario, trajectory, training_t_end_s: float | None = None,
                      **params):
     """A controller from the registry, wired to the nominal model of ``scenario`` and the reference.
 
-    ``pid-tuned`` selects its gains, and ``asmnn`` (and ``asmnn-no-sliding``) pretrain their network, by
-    closed-loop runs on :func:`flexrobot.control.tuning_trajectory` (not the test trajectory) against the
-    same plant, ``training_t_end_s`` long.
+    ``pid-tuned`` selects its gains by closed-loop runs on ``tuning_trajectory(jump_start=True)``, and
+    ``asmnn`` (and ``asmnn-no-sliding``) pretrain their network on a run along
+    :func:`flexrobot.control.excitation.training_trajectory` (neither is the test trajectory), against the
+    same plant, ``training_t_end_s`` long (default :data:`TRAINING_T_END_S`: 6 s gives the paper's NS = 5000
+    samples and some to spare).
     """
     from .control import make_controller
     from .control.base import Reference
@@ -265,9 +287,15 @@ def build_controller(name: str, config, scenario: Scenario, trajectory, training
     if name != "pid":
         kwargs["model"] = RigidModel(scenario.nominal_config(config))
     if name in NEEDS_TRAINING_RUN and "weights" not in params and "tuning" not in params:
+        if training_t_end_s is None:
+            training_t_end_s = TRAINING_T_END_S[name]
+
         def simulate(ctrl):
-            res = simulate_closed_loop(config, ctrl, ctrl.reference.trajectory, training_t_end_s, scenario)
-            return max(res.summary()["max_dev_mm"].values())
+            try:
+                res = simulate_closed_loop(config, ctrl, ctrl.reference.trajectory, training_t_end_s, scenario)
+            except SimulationError:
+                return float("inf")
+            return tuning_cost(res, tail_from_s=min(1.0, 0.5 * training_t_end_s))
 
         kwargs["simulate"] = simulate
     return make_controller(name, **kwargs)

@@ -5,7 +5,6 @@ import pytest
 
 from flexrobot.control import make_controller
 from flexrobot.control.asmnn import ASMNN, fit_network, lyapunov, pretraining_samples
-from flexrobot.control.rbf import asmnn_input
 
 
 def test_lyapunov_helper():
@@ -30,7 +29,7 @@ def test_lyapunov_function_decreases(boundary_layer, standin):
 
     def disturbance(t, theta, theta_dot):
         theta_d, theta_dot_d, _ = ref.joint(t)
-        h = ctrl.network.hidden(asmnn_input(theta - theta_d, theta_dot - theta_dot_d, *ref.task(t)))
+        h = ctrl.network.hidden(ctrl.network_input(t, theta - theta_d, theta_dot - theta_dot_d))
         return -np.sum(w_star.T * h, axis=1)
 
     v = []

@@ -61,7 +61,7 @@ def test_tune_pid_selects_the_best_bandwidth_on_the_tuning_trajectory(kinematics
     assert tuning.bandwidth_hz == 2.0
     assert tuning.candidates_hz == [1.0, 2.0, 3.0, 4.0]
     assert tuning.costs[-1] == float("inf")
-    assert set(seen) == {tuning_trajectory().name} and tuning.trajectory_name == "tuning-circle"
+    assert set(seen) == {tuning_trajectory(jump_start=True).name} and tuning.trajectory_name == "tuning-circle-jump"
     np.testing.assert_allclose(tuning.kp_Nm_rad, pid_gains_from_bandwidth(inertia, 2.0)["kp_Nm_rad"])
     again = tune_pid(nominal, kinematics, simulate, bandwidths_hz=(4.0, 1.0, 2.0, 3.0))
     np.testing.assert_array_equal(again.kd_Nm_s_rad, tuning.kd_Nm_s_rad)
@@ -70,7 +70,7 @@ def test_tune_pid_selects_the_best_bandwidth_on_the_tuning_trajectory(kinematics
 def _ref(kinematics):
     from flexrobot.control import Reference
 
-    return Reference(kinematics, tuning_trajectory())
+    return Reference(kinematics, tuning_trajectory(jump_start=True))
 
 
 def test_pid_tuned_from_a_tuning(kinematics, reference, nominal):

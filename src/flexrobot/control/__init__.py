@@ -15,6 +15,8 @@ from ..errors import FlexrobotError
 from .asmnn import ASMNN, PretrainResult, lyapunov, pretrain
 from .base import Controller, NominalModel, Reference, check_rate
 from .ctc import ComputedTorqueController
+from .excitation import LissajousTrajectory
+from .excitation import training_trajectory as default_training_trajectory
 from .feedforward import FeedforwardController, Tau0Table
 from .pid import (
     DEFAULT_RULE_BANDWIDTH_HZ,
@@ -57,7 +59,7 @@ def _pid_tuned(name, kw):
     tuning = kw.pop("tuning", None)
     simulate = kw.pop("simulate", None)
     bandwidth_hz = kw.pop("bandwidth_hz", DEFAULT_RULE_BANDWIDTH_HZ)
-    trajectory = kw.pop("tuning_trajectory", None) or tuning_trajectory()
+    trajectory = kw.pop("tuning_trajectory", None) or tuning_trajectory(jump_start=True)
     reference, model = kw.get("reference"), kw.get("model")
     if reference is None or model is None:
         raise FlexrobotError(f"controller '{name}' needs reference= and model=")
@@ -89,7 +91,7 @@ def _asmnn(name, kw, **fixed):
         if reference is None or kw.get("model") is None:
             raise FlexrobotError(f"controller '{name}' needs reference= and model=")
         if training_reference is None:
-            training_reference = Reference(reference.kinematics, training_trajectory or tuning_trajectory())
+            training_reference = Reference(reference.kinematics, training_trajectory or default_training_trajectory())
         opts = {k: v for k, v in kw.items() if k not in ("reference", "model", "tau0")}
         kw["weights"] = pretrain(simulate, training_reference, kw["model"], **opts).weights
     return _build(ASMNN, name, {**kw, **fixed})
@@ -128,8 +130,9 @@ def make_controller(name: str, **kwargs) -> Controller:
         ``pid``/``pid-ff``: ``paper_gain_unit`` ("rad" or "deg"); ``pid-tuned``: ``tuning``
         (a :class:`PIDTuning`), or ``simulate`` (+ ``tuning_trajectory``) to run :func:`tune_pid`, else
         the rule at ``bandwidth_hz``; ``asmnn``/``asmnn-no-sliding``: ``weights`` or ``simulate``
-        (+ ``training_trajectory``, default :func:`tuning_trajectory`, or a ready ``training_reference``)
-        to pretrain.
+        (+ ``training_trajectory``, default :func:`~flexrobot.control.excitation.training_trajectory`, or a
+        ready ``training_reference``)
+        to pretrain (the default training trajectory is :func:`~flexrobot.control.excitation.training_trajectory`).
 
     Returns
     -------
@@ -153,6 +156,7 @@ __all__ = [
     "ComputedTorqueController",
     "Controller",
     "FeedforwardController",
+    "LissajousTrajectory",
     "NominalModel",
     "PIDController",
     "PIDTuning",

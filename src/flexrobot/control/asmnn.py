@@ -19,16 +19,82 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import FlexrobotError
-from .base import gain_scalar
+from .base import DEFAULT_FUSION_HZ, gain_scalar
 from .rbf import N_INPUTS, PAPER_WIDTH, RBFNetwork, asmnn_input, train_momentum
-from .sliding_mode import DEFAULT_C_1_S, DEFAULT_K1_RAD_S2, DEFAULT_K2_1_S, SlidingModeController
+from .sliding_mode import (
+    DEFAULT_BOUNDARY_LAYER_RAD_S,
+    DEFAULT_C_1_S,
+    DEFAULT_K1_RAD_S2,
+    DEFAULT_K2_1_S,
+    SlidingModeController,
+)
 
-#: Default adaptation gain gamma (N m/rad: weights in N m, s in rad/s).
-DEFAULT_GAMMA_NM_RAD = 10.0
+#: Default adaptation gain gamma (N m/rad: weights in N m, s in rad/s), tuned (docs/control.md): with
+#: sum_k h_k^2 ~ 2 the adaptation acts like an integral of s, i.e. a PI term of gain gamma' ~ 2 gamma on e
+#: and c gamma' on its integral; the payload mode at 5x load (12x the nominal inertia, damped only by the
+#: collocated 130 N m s/rad) becomes unstable near c gamma' ~ 1e5, gamma = 100 keeps a factor ~5.
+DEFAULT_GAMMA_NM_RAD = 100.0
+#: Default projection radius of each drive's weight vector (N m): a safety net, inactive in the reported
+#: runs (the pretrained weights have norms of a few hundred N m).
+DEFAULT_W_MAX_NM = 2000.0
 #: Default number of hidden units (the paper's choice, Table 3).
 DEFAULT_HIDDEN_UNITS = 5
 #: Default number of offline training samples (the paper's NS).
 DEFAULT_TRAINING_SAMPLES = 5000
+
+#: Trajectory part of the network input of drive i (columns 3-5 of x_i = [e_i, e_dot_i, ., ., .]):
+#: ``"position"``, the desired platform position (P_d,x, P_d,y, P_d,z): the torque the nominal model misses is
+#: mostly the unknown payload's weight J^-T m g, a function of the configuration, which a network of this
+#: input generalises from one trajectory to another; ``"task"``, the paper's (P_d, P_d_dot, P_d_ddot) along
+#: axis i (drive i takes axis i; on a horizontal circle drive 3 then sees constant inputs); ``"drive"``, the
+#: drive's own desired angle, rate and acceleration (the x_d of Eq. 15). docs/control.md compares them.
+TRAJECTORY_INPUTS = ("position", "task", "drive")
+
+#: Default normalisation x_n = clip((x - offset) / scale, -INPUT_CLIP, INPUT_CLIP) of the network input,
+#: so that the base width b = 2 is measured in units of the inputs' working ranges (with raw SI inputs
+#: |x| << b and the Gaussians are nearly constant). Columns: e, e_dot, then the trajectory part.
+#: e and e_dot are scaled by 0.5 rad and 5 rad/s, ten times their largest values in a run, so that the
+#: network is (nearly) a function of the desired motion, as the ideal compensation at e = 0 is, and its
+#: implicit feedback gain W^T dh/de stays far below the sliding-mode gains (docs/control.md).
+#: ``"position"``: offset the workspace centre (0, 0, -0.7) m, scale 0.1 m (the paper circle's radius);
+#: ``"task"``: the same offset in the P_d column, scales 0.1 m, 0.2 m/s, 0.4 m/s^2 (the paper circle's radius,
+#: speed, acceleration); ``"drive"``: offset 0.26 rad, scales 0.2 rad, 0.4 rad/s, 0.8 rad/s^2 (the drive
+#: angles' range on the paper circle, 0.08-0.45 rad, and its rates and accelerations).
+INPUT_NORMALISATION = {
+    "position": (np.array([0.0, 0.0, 0.0, 0.0, -0.7]), np.array([0.5, 5.0, 0.1, 0.1, 0.1])),
+    "task": (np.array([0.0, 0.0, 0.0, 0.0, 0.0]), np.array([0.5, 5.0, 0.1, 0.2, 0.4])),
+    "drive": (np.array([0.0, 0.0, 0.26, 0.0, 0.0]), np.array([0.5, 5.0, 0.2, 0.4, 0.8])),
+}
+WORKSPACE_CENTRE_M = np.array([0.0, 0.0, -0.7])
+#: Clip of the normalised inputs: keeps every unit alive in a large transient.
+INPUT_CLIP = 2.0
+
+
+def _radical_inverse(k: int, base: int) -> float:
+    x, f = 0.0, 1.0 / base
+    while k > 0:
+        x += f * (k % base)
+        k //= base
+        f /= base
+    return x
+
+
+def asmnn_centers(n_hidden: int) -> np.ndarray:
+    """Default unit centres of the ASMNN network (n_hidden, 5), in normalised inputs.
+
+    Unit 0 at the origin; units k >= 1 at e = e_dot = 0 and the trajectory part at 2 z_k - 1, z_k the k-th
+    point of the Halton sequence in bases 2, 3, 5 (deterministic, evenly spread over [-1, 1]^3, where the
+    normalised desired motion lives). Centres on the diagonal a (1, ..., 1) (:func:`default_centers`) make
+    every unit a function of the one projection x . (1, ..., 1), in which a circle's position and
+    acceleration cancel: such a network cannot represent the first harmonic of the motion.
+    """
+    from .rbf import check_hidden_units
+
+    n = check_hidden_units(n_hidden)
+    c = np.zeros((n, N_INPUTS))
+    for k in range(1, n):
+        c[k, 2:] = [2.0 * _radical_inverse(k, b) - 1.0 for b in (2, 3, 5)]
+    return c
 
 
 def lyapunov(s, W_tilde, gamma, mass_matrix=None) -> float:
@@ -73,27 +139,36 @@ class ASMNN(SlidingModeController):
         Hidden units per drive (>= 1).
     c_1_s, k1_rad_s2, k2_1_s, boundary_layer_rad_s
         Sliding mode parameters, see :class:`~flexrobot.control.sliding_mode.SlidingModeController`.
+        Default: the boundary layer of ``smc-bl`` (None: the paper's pure s/||s|| switching).
     gamma_Nm_rad : float
         Adaptation gain gamma (>= 0; 0 freezes the weights).
     leakage_1_s : float
         sigma-modification sigma (1/s, >= 0): W_hat_dot gets -sigma W_hat.
-    w_max_Nm : float, optional
-        Projection: each drive's weight vector is kept in the ball ||W_hat_i|| <= w_max_Nm.
+    w_max_Nm : float or None
+        Projection: each drive's weight vector is kept in the ball ||W_hat_i|| <= w_max_Nm (None: off).
     width : float
         Base width b of the Gaussian units (the paper's 2).
     centers : array (n_hidden, 5), optional
-        Unit centres (default: :func:`~flexrobot.control.rbf.default_centers`).
-    input_scale : float or array (5,)
-        Divides the input x before the units (1: the paper's raw SI inputs).
+        Unit centres, in normalised inputs (default: :func:`asmnn_centers`).
+    trajectory_input : {"drive", "task"}
+        Trajectory part of the input, see :data:`TRAJECTORY_INPUTS`.
+    input_scale : float or array (5,), optional
+        x_n = (x - input_offset) / input_scale before the units. Default :data:`INPUT_NORMALISATION`;
+        1 with ``input_offset=0`` is the paper's raw SI input.
+    input_offset : float or array (5,) or (3, 5), optional
+        Default :data:`INPUT_NORMALISATION` (``"task"``: the workspace centre in the P_d column, drive i
+        taking axis i).
+    input_clip : float or None
+        The normalised inputs are clipped to [-input_clip, input_clip] (None: no clip).
     weights : array (n_hidden, 3), optional
         Initial (e.g. pretrained) weights; default zeros. :meth:`reset` returns to them.
     use_network : bool
         False: no tau_d (the ``asmnn-no-network`` ablation).
     record : bool
         Keep a log of (t, x, tau, theta, theta_dot) for offline pretraining (:func:`pretraining_samples`).
-    tau0, tau0_dt_s, measurement, control_rate_hz
+    tau0, tau0_dt_s, inertia, measurement, fusion_hz, control_rate_hz
         As in :class:`~flexrobot.control.sliding_mode.SlidingModeController`. With
-        ``measurement="platform"`` the network input and s use the platform error mapped by d(theta_1)/dP.
+        ``measurement="platform"`` or ``"fused"`` the network input and s use that error.
 
     Attributes
     ----------
@@ -115,22 +190,43 @@ class ASMNN(SlidingModeController):
         c_1_s=DEFAULT_C_1_S,
         k1_rad_s2: float = DEFAULT_K1_RAD_S2,
         k2_1_s: float = DEFAULT_K2_1_S,
-        boundary_layer_rad_s=None,
+        boundary_layer_rad_s=DEFAULT_BOUNDARY_LAYER_RAD_S,
         gamma_Nm_rad: float = DEFAULT_GAMMA_NM_RAD,
         leakage_1_s: float = 0.0,
-        w_max_Nm=None,
+        w_max_Nm=DEFAULT_W_MAX_NM,
         width: float = PAPER_WIDTH,
         centers=None,
-        input_scale=1.0,
+        trajectory_input: str = "position",
+        input_scale=None,
+        input_offset=None,
+        input_clip=INPUT_CLIP,
         weights=None,
         use_network: bool = True,
         record: bool = False,
         tau0=None,
         tau0_dt_s: float = 1e-3,
+        inertia: str = "desired",
         measurement: str = "encoders",
+        fusion_hz: float = DEFAULT_FUSION_HZ,
         control_rate_hz: float = 1000.0,
     ):
-        self.network = RBFNetwork(N_INPUTS, n_hidden, width, centers, input_scale=input_scale)
+        if trajectory_input not in TRAJECTORY_INPUTS:
+            raise FlexrobotError(f"trajectory_input '{trajectory_input}': expected one of {', '.join(TRAJECTORY_INPUTS)}")
+        self.trajectory_input = trajectory_input
+        self.network = RBFNetwork(N_INPUTS, n_hidden, width, asmnn_centers(n_hidden) if centers is None else centers)
+        default_offset, default_scale = INPUT_NORMALISATION[trajectory_input]
+        scale = default_scale if input_scale is None else np.asarray(input_scale, dtype=float)
+        if not (np.all(np.isfinite(scale)) and np.all(scale > 0.0)):
+            raise FlexrobotError(f"ASMNN input_scale {input_scale!r}: must be > 0")
+        if input_offset is None:
+            offset = np.tile(default_offset, (3, 1))
+            if trajectory_input == "task":
+                offset[:, 2] = WORKSPACE_CENTRE_M
+        else:
+            offset = np.asarray(input_offset, dtype=float)
+        self.input_scale = np.broadcast_to(scale, (N_INPUTS,)).copy()
+        self.input_clip = None if input_clip is None else gain_scalar("input_clip", input_clip, positive=True)
+        self.input_offset = np.broadcast_to(offset, (3, N_INPUTS)).copy()
         self.gamma = gain_scalar("gamma_Nm_rad", gamma_Nm_rad)
         self.leakage = gain_scalar("leakage_1_s", leakage_1_s)
         self.w_max = None if w_max_Nm is None else gain_scalar("w_max_Nm", w_max_Nm, positive=True)
@@ -141,7 +237,7 @@ class ASMNN(SlidingModeController):
         self.use_network = bool(use_network)
         self.record = bool(record)
         super().__init__(reference, model, c_1_s, k1_rad_s2, k2_1_s, boundary_layer_rad_s, tau0, tau0_dt_s,
-                         measurement, control_rate_hz)
+                         inertia, measurement, fusion_hz, control_rate_hz)
 
     def reset(self) -> None:
         """Back to the initial weights; clear the log."""
@@ -152,8 +248,17 @@ class ASMNN(SlidingModeController):
         self.log = []
 
     def network_input(self, t_s: float, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
-        """x (3, 5): row i = [e_i, e_dot_i, P_d,i, P_d_dot,i, P_d_ddot,i] (paper Section 5.3)."""
-        return asmnn_input(e, e_dot, *self.reference.task(t_s))
+        """Normalised x (3, 5): row i = ([e_i, e_dot_i, trajectory part] - offset_i) / scale, clipped; the
+        trajectory part is P_d (``"position"``), (P_d,i, P_d_dot,i, P_d_ddot,i) (``"task"``, paper Section 5.3)
+        or (theta_d,i, theta_d_dot,i, theta_d_ddot,i) (``"drive"``), see :data:`TRAJECTORY_INPUTS`."""
+        if self.trajectory_input == "position":
+            p_d = self.reference.task(t_s)[0]
+            x = np.column_stack([e, e_dot, np.broadcast_to(p_d, (3, 3))]).astype(float)
+        else:
+            desired = self.reference.joint(t_s) if self.trajectory_input == "drive" else self.reference.task(t_s)
+            x = asmnn_input(e, e_dot, *desired)
+        x = (x - self.input_offset) / self.input_scale
+        return np.clip(x, -self.input_clip, self.input_clip) if self.input_clip is not None else x
 
     def _project(self) -> None:
         if self.w_max is None:

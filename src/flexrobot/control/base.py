@@ -9,6 +9,12 @@ Conventions used by every controller
   the drive Jacobian at the desired point, e = J(P_d) (P - P_d), e_dot = J(P_d) (P_dot - P_d_dot),
   J = d(theta_1)/dP (rad/m). The gains keep their drive-space units; the encoders are still used for
   what needs the robot's configuration (the nominal inertia M0(theta_1), the model's h0).
+* With ``measurement="fused"`` the error is the encoder error at high frequency and the platform error at
+  low frequency (a complementary filter with cut-off ``fusion_hz``): with e_enc = theta_1 - theta_1d,
+  e_pl = J(P_d)(P - P_d) and delta = e_pl - e_enc (the elastic deviation seen in drive coordinates, plus the
+  platform sensor's noise), e = e_enc + delta_f, e_dot = e_enc_dot + delta_f_dot, delta_f the first-order
+  low-pass of delta. Above the cut-off the loop is collocated (the drive's own angle and rate, which cannot
+  destabilise the elastic modes); below it the loop corrects the platform's elastic sag.
 
 A measurement is a dict::
 
@@ -28,7 +34,11 @@ import numpy as np
 from ..errors import FlexrobotError
 
 #: How a controller forms its tracking error (see the module docstring).
-MEASUREMENTS = ("encoders", "platform")
+MEASUREMENTS = ("encoders", "platform", "fused")
+
+#: Default cut-off of the complementary filter of ``measurement="fused"`` (Hz): a tenth of the first
+#: elastic mode at 5x payload (about 12 Hz), below the loop's bandwidth.
+DEFAULT_FUSION_HZ = 1.0
 
 #: Time resolution of the reference cache (s): calls at t and t + 1e-13 share an entry.
 _TIME_KEY_DECIMALS = 12
@@ -151,8 +161,11 @@ class Controller:
         The desired motion.
     control_rate_hz : float
         Rate at which the closed loop calls :meth:`torque` (> 0).
-    measurement : {"encoders", "platform"}
-        Error from the drive encoders, or from the platform position mapped by d(theta_1)/dP.
+    measurement : {"encoders", "platform", "fused"}
+        Error from the drive encoders, from the platform position mapped by d(theta_1)/dP, or both through a
+        complementary filter (see the module docstring).
+    fusion_hz : float
+        Cut-off of the complementary filter of ``measurement="fused"`` (Hz, > 0).
 
     Attributes
     ----------
@@ -168,18 +181,22 @@ class Controller:
     uses_platform_measurement = False
     control_rate_hz = 1000.0
 
-    def __init__(self, reference, control_rate_hz: float = 1000.0, measurement: str = "encoders"):
+    def __init__(self, reference, control_rate_hz: float = 1000.0, measurement: str = "encoders",
+                 fusion_hz: float = DEFAULT_FUSION_HZ):
         if measurement not in MEASUREMENTS:
             raise FlexrobotError(f"measurement '{measurement}': expected one of {', '.join(MEASUREMENTS)}")
         self.reference = reference
         self.control_rate_hz = check_rate(control_rate_hz)
         self.measurement = measurement
-        self.uses_platform_measurement = measurement == "platform"
+        self.uses_platform_measurement = measurement in ("platform", "fused")
+        self.fusion_hz = gain_scalar("fusion_hz", fusion_hz, positive=True)
         self._t_prev_s = None
+        self._fusion = None
 
     def reset(self) -> None:
         """Forget the controller's state (integrators, adapted weights) before a new run."""
         self._t_prev_s = None
+        self._fusion = None
 
     def torque(self, t_s: float, measurement: dict) -> np.ndarray:
         """Drive torques (3,), N m, to hold until the next call."""
@@ -197,18 +214,33 @@ class Controller:
         Returns
         -------
         e_rad, e_dot_rad_s : ndarray (3,)
-            theta_1 - theta_1d from the encoders, or J(P_d) (P - P_d) from the platform measurement.
+            theta_1 - theta_1d from the encoders, J(P_d) (P - P_d) from the platform measurement, or their
+            complementary blend (``"fused"``).
         """
-        if self.uses_platform_measurement:
-            p_d, p_dot_d, _ = self.reference.task(t_s)
-            jac = self.reference.drive_jacobian(t_s)
-            p = read_measurement(measurement, "platform_m")
-            p_dot = read_measurement(measurement, "platform_dot_m_s")
-            return jac @ (p - p_d), jac @ (p_dot - p_dot_d)
+        if self.measurement == "platform":
+            return self._platform_error(t_s, measurement)
         theta_d, theta_dot_d, _ = self.reference.joint(t_s)
         theta = read_measurement(measurement, "theta1_rad")
         theta_dot = read_measurement(measurement, "theta1_dot_rad_s")
-        return theta - theta_d, theta_dot - theta_dot_d
+        e, e_dot = theta - theta_d, theta_dot - theta_dot_d
+        if self.measurement == "encoders":
+            return e, e_dot
+        # fused: encoder error + low-passed (platform - encoder) error
+        delta = self._platform_error(t_s, measurement)[0] - e
+        if self._fusion is None:  # the filter starts in its steady state (the robot was at rest before t = 0)
+            self._fusion = (float(t_s), delta.copy())
+        t_prev, delta_f = self._fusion
+        w = 2.0 * np.pi * self.fusion_hz
+        delta_f = delta_f + (1.0 - np.exp(-w * max(float(t_s) - t_prev, 0.0))) * (delta - delta_f)
+        self._fusion = (float(t_s), delta_f)
+        return e + delta_f, e_dot + w * (delta - delta_f)
+
+    def _platform_error(self, t_s: float, measurement: dict):
+        p_d, p_dot_d, _ = self.reference.task(t_s)
+        jac = self.reference.drive_jacobian(t_s)
+        p = read_measurement(measurement, "platform_m")
+        p_dot = read_measurement(measurement, "platform_dot_m_s")
+        return jac @ (p - p_d), jac @ (p_dot - p_dot_d)
 
 
 def require_model(model, who: str):

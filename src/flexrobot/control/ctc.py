@@ -13,10 +13,13 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import FlexrobotError
-from .base import Controller, gain_vector, read_measurement, require_model
+from .base import DEFAULT_FUSION_HZ, Controller, gain_vector, read_measurement, require_model
 
-#: Default closed-loop natural frequency of the computed torque controller (Hz), critically damped.
-DEFAULT_CTC_HZ = 4.0
+#: Default gains of the computed torque controller (1/s^2, 1/s), tuned (docs/control.md): K_d = 185 1/s
+#: gives the same collocated damping M0 K_d ~ 130 N m s/rad as the sliding mode controllers (a third of the
+#: discrete-time limit), K_p selected on the tuning circle.
+DEFAULT_CTC_KP_1_S2 = 15000.0
+DEFAULT_CTC_KD_1_S = 185.0
 
 
 class ComputedTorqueController(Controller):
@@ -29,21 +32,23 @@ class ComputedTorqueController(Controller):
     model : NominalModel
         The nominal model.
     kp_1_s2, kd_1_s : float or array (3,), optional
-        Error gains (1/s^2, 1/s), >= 0. Default: omega^2 and 2 omega with omega = 2 pi x 4 Hz.
-    measurement : {"encoders", "platform"}
+        Error gains (1/s^2, 1/s), > 0. Default :data:`DEFAULT_CTC_KP_1_S2`, :data:`DEFAULT_CTC_KD_1_S`.
+    measurement : {"encoders", "platform", "fused"}
         Source of the error.
+    fusion_hz : float
+        Cut-off of the complementary filter of ``measurement="fused"`` (Hz).
     control_rate_hz : float
         Calls per second.
     """
 
     name = "ctc"
 
-    def __init__(self, reference, model, kp_1_s2=None, kd_1_s=None, measurement="encoders", control_rate_hz=1000.0):
-        super().__init__(reference, control_rate_hz, measurement)
+    def __init__(self, reference, model, kp_1_s2=None, kd_1_s=None, measurement="encoders",
+                 fusion_hz: float = DEFAULT_FUSION_HZ, control_rate_hz=1000.0):
+        super().__init__(reference, control_rate_hz, measurement, fusion_hz)
         self.model = require_model(model, self.name)
-        w = 2.0 * np.pi * DEFAULT_CTC_HZ
-        self.kp = gain_vector("kp_1_s2", w * w if kp_1_s2 is None else kp_1_s2)
-        self.kd = gain_vector("kd_1_s", 2.0 * w if kd_1_s is None else kd_1_s)
+        self.kp = gain_vector("kp_1_s2", DEFAULT_CTC_KP_1_S2 if kp_1_s2 is None else kp_1_s2)
+        self.kd = gain_vector("kd_1_s", DEFAULT_CTC_KD_1_S if kd_1_s is None else kd_1_s)
         if not np.all(self.kp > 0.0) or not np.all(self.kd > 0.0):
             raise FlexrobotError("computed torque: kp_1_s2 and kd_1_s must be > 0 (the error dynamics need both)")
 

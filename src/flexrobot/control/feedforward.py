@@ -38,12 +38,34 @@ class Tau0Table:
         self.model = model
         self.dt_s = float(dt_s)
         self._values = {}
+        self._inertia = {}
 
     def _node(self, k: int) -> np.ndarray:
         if k not in self._values:
             theta, theta_dot, theta_ddot = self.reference.joint(k * self.dt_s)
             self._values[k] = np.asarray(self.model.torques(theta, theta_dot, theta_ddot), dtype=float)
+            # right after torques() at the same angles: the model's state cache makes this free
+            self._inertia[k] = np.asarray(self.model.mass_matrix(theta), dtype=float)
         return self._values[k]
+
+    def inertia(self, t_s: float) -> np.ndarray:
+        """M0(theta_d(t)) (3, 3), kg m^2: the nominal inertia at the desired configuration, at the grid point
+        nearest to ``t_s`` (computed with tau_0, so it costs nothing extra)."""
+        k = int(round(max(float(t_s), 0.0) / self.dt_s))
+        self._node(k)
+        return self._inertia[k]
+
+    def state(self) -> dict:
+        """The grid values computed so far (to hand a table to another process, :meth:`load`)."""
+        return {"dt_s": self.dt_s, "tau0": dict(self._values), "inertia": dict(self._inertia)}
+
+    def load(self, state: dict) -> "Tau0Table":
+        """Adopt grid values from :meth:`state` of a table on the same reference and model."""
+        if abs(state["dt_s"] - self.dt_s) > 1e-15:
+            raise FlexrobotError(f"feedforward table: grid step {state['dt_s']} s, expected {self.dt_s} s")
+        self._values.update(state["tau0"])
+        self._inertia.update(state["inertia"])
+        return self
 
     def precompute(self, t_end_s: float) -> None:
         """Evaluate the grid from 0 to ``t_end_s`` (inclusive) now."""

@@ -20,26 +20,31 @@ import numpy as np
 
 from ..errors import FlexrobotError
 from ..trajectories import CircleTrajectory
-from .base import Controller, Reference, gain_vector
+from .base import DEFAULT_FUSION_HZ, Controller, Reference, gain_vector
 from .feedforward import make_tau0
 
 #: The paper's PID gains (Section 5.3), as printed.
 PAPER_PID = {"kp": (100.0, 150.0, 100.0), "ki": (0.2, 0.1, 0.1), "kd": (50.0, 50.0, 48.0)}
 
-#: Candidate closed-loop bandwidths of :func:`tune_pid` (Hz), below a third of the first elastic mode
-#: at 5x payload (about 12 Hz, SPEC section 4) at the top end.
-DEFAULT_BANDWIDTHS_HZ = (1.0, 1.5, 2.0, 3.0, 4.0)
+#: Candidate closed-loop bandwidths of :func:`tune_pid` (Hz). Placed on the nominal (unloaded) inertia, so
+#: the real loop is up to sqrt(12) times slower with the 5x payload; the top candidate puts K_D = 3 m omega
+#: at the collocated damping budget of about 130 N m s/rad (docs/control.md), the simulation picks.
+DEFAULT_BANDWIDTHS_HZ = (1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0)
 
 #: Bandwidth used when ``pid-tuned`` is built without a simulation to select one (Hz).
 DEFAULT_RULE_BANDWIDTH_HZ = 3.0
 
 
-def tuning_trajectory() -> CircleTrajectory:
-    """The trajectory on which :func:`tune_pid` selects the gains (not the paper's circle).
+def tuning_trajectory(jump_start: bool = False) -> CircleTrajectory:
+    """The trajectory on which the controllers are tuned and the network is trained (not the paper's circle).
 
-    A smaller, faster, off-centre circle at another height, with a smooth start: r = 0.06 m,
-    omega = 3 rad/s, centre (0.02, -0.01) m, z = -0.66 m, ramp 0.3 s.
+    A smaller, faster, off-centre circle at another height: r = 0.06 m, omega = 3 rad/s, centre
+    (0.02, -0.01) m, z = -0.66 m; with a smooth start (ramp 0.3 s), or with ``jump_start`` at full speed
+    from t = 0 (a velocity jump of 0.18 m/s, like the paper circle's 0.2 m/s, but in another direction).
     """
+    if jump_start:
+        return CircleTrajectory(radius_m=0.06, omega_rad_s=3.0, height_m=-0.66, ramp_s=0.0,
+                                center_xy_m=(0.02, -0.01), name="tuning-circle-jump")
     return CircleTrajectory(
         radius_m=0.06, omega_rad_s=3.0, height_m=-0.66, ramp_s=0.3, center_xy_m=(0.02, -0.01), name="tuning-circle"
     )
@@ -87,8 +92,10 @@ class PIDController(Controller):
         A shared feedforward table.
     tau0_dt_s : float
         Grid step of a feedforward table built here (s).
-    measurement : {"encoders", "platform"}
+    measurement : {"encoders", "platform", "fused"}
         Source of the error (see :mod:`flexrobot.control.base`).
+    fusion_hz : float
+        Cut-off of the complementary filter of ``measurement="fused"`` (Hz).
     control_rate_hz : float
         Calls per second.
 
@@ -111,9 +118,10 @@ class PIDController(Controller):
         tau0=None,
         tau0_dt_s: float = 1e-3,
         measurement: str = "encoders",
+        fusion_hz: float = DEFAULT_FUSION_HZ,
         control_rate_hz: float = 1000.0,
     ):
-        super().__init__(reference, control_rate_hz, measurement)
+        super().__init__(reference, control_rate_hz, measurement, fusion_hz)
         self.kp = gain_vector("kp_Nm_rad", kp_Nm_rad)
         self.ki = gain_vector("ki_Nm_rad_s", ki_Nm_rad_s)
         self.kd = gain_vector("kd_Nm_s_rad", kd_Nm_s_rad)
@@ -166,6 +174,26 @@ def nominal_drive_inertia(model, reference, t_end_s: float, samples: int = 21) -
     return np.mean(diags, axis=0)
 
 
+#: The default candidates of :func:`tune_pid` share the collocated damping budget of the other tuned
+#: controllers (K_D = 130 N m s/rad, a third of the measured discrete-time limit, docs/control.md) and
+#: span K_P and K_I / K_P on a grid. (Pole placement on the nominal inertia, ``bandwidths_hz=``, is still
+#: available; with the 5x payload the real inertia is 12x the nominal one and such gains are far off.)
+DEFAULT_PID_KD_NM_S_RAD = 130.0
+DEFAULT_PID_KP_NM_RAD = (3000.0, 6000.0, 10000.0, 15000.0)
+DEFAULT_PID_KI_RATIOS_1_S = (2.0, 6.0)
+
+
+def default_pid_candidates() -> list:
+    """The default candidate gains of :func:`tune_pid` (a list of keyword dicts of :class:`PIDController`)."""
+    return [{"kp_Nm_rad": np.full(3, kp), "ki_Nm_rad_s": np.full(3, r * kp), "kd_Nm_s_rad": np.full(3, DEFAULT_PID_KD_NM_S_RAD)}
+            for kp in DEFAULT_PID_KP_NM_RAD for r in DEFAULT_PID_KI_RATIOS_1_S]
+
+
+def candidate_label(gains: dict) -> str:
+    """A short label of a candidate: 'K_P/K_I/K_D' of drive 1."""
+    return f"{gains['kp_Nm_rad'][0]:.0f}/{gains['ki_Nm_rad_s'][0]:.0f}/{gains['kd_Nm_s_rad'][0]:.0f}"
+
+
 @dataclass
 class PIDTuning:
     """Outcome of :func:`tune_pid`.
@@ -174,27 +202,32 @@ class PIDTuning:
     ----------
     kp_Nm_rad, ki_Nm_rad_s, kd_Nm_s_rad : ndarray (3,)
         The selected gains.
-    bandwidth_hz : float
-        The selected bandwidth.
-    inertia_kg_m2 : ndarray (3,)
-        The nominal drive inertia the gains were placed on.
+    bandwidth_hz : float or None
+        The selected bandwidth (pole-placement candidates), None for a gain grid.
+    inertia_kg_m2 : ndarray (3,) or None
+        The nominal drive inertia the poles were placed on (pole-placement candidates).
     feedforward : bool
         Whether the gains were selected with tau_0 on.
     trajectory_name : str
         The tuning trajectory.
-    candidates_hz, costs : list of float
-        Every bandwidth tried and its cost (inf where the run failed).
+    candidates_hz : list of float
+        Every bandwidth tried (pole-placement candidates; empty for a gain grid).
+    costs : list of float
+        The cost of every candidate (inf where the run failed).
+    candidates : list of dict
+        Every candidate's gains.
     """
 
     kp_Nm_rad: np.ndarray
     ki_Nm_rad_s: np.ndarray
     kd_Nm_s_rad: np.ndarray
-    bandwidth_hz: float
-    inertia_kg_m2: np.ndarray
+    bandwidth_hz: float | None
+    inertia_kg_m2: np.ndarray | None
     feedforward: bool
     trajectory_name: str
     candidates_hz: list = field(default_factory=list)
     costs: list = field(default_factory=list)
+    candidates: list = field(default_factory=list)
 
     @property
     def gains(self) -> dict:
@@ -207,19 +240,25 @@ def tune_pid(
     kinematics,
     simulate=None,
     trajectory=None,
-    bandwidths_hz=DEFAULT_BANDWIDTHS_HZ,
+    bandwidths_hz=None,
     t_end_s: float = 2.0,
     feedforward: bool = True,
     measurement: str = "encoders",
     control_rate_hz: float = 1000.0,
+    candidates=None,
 ) -> PIDTuning:
-    """Tune the PID fairly: pole placement on the nominal inertia, bandwidth selected by simulation.
+    """Tune the PID fairly: candidate gains, the one with the lowest cost in simulation wins.
 
-    1. m = mean over the tuning trajectory of diag(M0(theta_1d(t))) (:func:`nominal_drive_inertia`).
-    2. For each candidate f: gains of :func:`pid_gains_from_bandwidth` (triple pole at -2 pi f).
-    3. Cost of each candidate = ``simulate(controller)`` on the tuning trajectory (a failed run, i.e. a
-       FlexrobotError, costs inf); the cheapest wins, ties to the lower bandwidth. Without ``simulate``
-       the rule alone is used at the highest candidate.
+    Candidates: ``candidates`` (gain dicts), else pole placement at each of ``bandwidths_hz`` on the nominal
+    inertia, else :func:`default_pid_candidates` (the damping budget of the other tuned controllers and a
+    grid of K_P, K_I).
+
+    Pole placement: m = mean over the tuning trajectory of diag(M0(theta_1d(t))) (:func:`nominal_drive_inertia`),
+    gains of :func:`pid_gains_from_bandwidth` (triple pole at -2 pi f).
+
+    Cost of each candidate = ``simulate(controller)`` on the tuning trajectory (a failed run, i.e. a
+    FlexrobotError, costs inf); the cheapest wins, ties to the earlier candidate (the lower bandwidth).
+    Without ``simulate`` the last candidate (the highest bandwidth) is taken.
 
     Deterministic: the same model, trajectory, candidates and simulator give the same gains.
 
@@ -231,50 +270,89 @@ def tune_pid(
         For the reference of the tuning trajectory.
     simulate : callable, optional
         ``simulate(controller) -> float``: runs the closed loop (plant of the caller's choice) on
-        ``controller.reference.trajectory`` and returns a cost, e.g. the max platform error (mm).
+        ``controller.reference.trajectory`` and returns a cost, e.g. :func:`flexrobot.simulation.tuning_cost`.
     trajectory : Trajectory, optional
-        Tuning trajectory; default :func:`tuning_trajectory` (use one that is not the test trajectory).
-    bandwidths_hz : sequence of float
-        Candidate bandwidths (Hz).
+        Tuning trajectory; default ``tuning_trajectory(jump_start=True)`` (not the test trajectory, but like
+        the paper circle it starts at full speed).
+    bandwidths_hz : sequence of float, optional
+        Pole-placement candidates (Hz).
     t_end_s : float
         Time span over which the inertia is averaged (s).
     feedforward : bool
         Tune the PID with tau_0 (the ``pid-tuned`` controller uses it).
-    measurement : {"encoders", "platform"}
+    measurement : {"encoders", "platform", "fused"}
         Error source of the tuned controller.
     control_rate_hz : float
         Control rate of the tuned controller.
+    candidates : list of dict, optional
+        Candidate gains (keyword dicts of :class:`PIDController`).
 
     Returns
     -------
     PIDTuning
     """
-    trajectory = tuning_trajectory() if trajectory is None else trajectory
-    candidates = sorted(float(f) for f in bandwidths_hz)
-    if not candidates:
-        raise FlexrobotError("tune_pid: no candidate bandwidths")
+    trajectory = tuning_trajectory(jump_start=True) if trajectory is None else trajectory
     reference = Reference(kinematics, trajectory)
-    inertia = nominal_drive_inertia(model, reference, t_end_s)
+    inertia = None
+    labels = []
+    if candidates is None and bandwidths_hz is not None:
+        labels = sorted(float(f) for f in bandwidths_hz)
+        if not labels:
+            raise FlexrobotError("tune_pid: no candidate bandwidths")
+        inertia = nominal_drive_inertia(model, reference, t_end_s)
+        candidates = [pid_gains_from_bandwidth(inertia, f) for f in labels]
+    elif candidates is None:
+        candidates = default_pid_candidates()
+    if not candidates:
+        raise FlexrobotError("tune_pid: no candidate gains")
     tau0 = make_tau0(reference, model, None, 1.0 / control_rate_hz, "pid-tuned") if feedforward else None
     costs = []
-    for f in candidates:
+    for gains in candidates:
         if simulate is None:
             costs.append(float("nan"))
             continue
-        controller = PIDController(
-            reference, **pid_gains_from_bandwidth(inertia, f), model=model, feedforward=feedforward, tau0=tau0,
-            measurement=measurement, control_rate_hz=control_rate_hz,
-        )
+        controller = PIDController(reference, **gains, model=model, feedforward=feedforward, tau0=tau0,
+                                   measurement=measurement, control_rate_hz=control_rate_hz)
         try:
             cost = float(simulate(controller))
         except FlexrobotError:
             cost = float("inf")
         costs.append(cost if np.isfinite(cost) else float("inf"))
-    best = len(candidates) - 1 if simulate is None else int(np.argmin(costs))
-    if simulate is not None and not np.isfinite(costs[best]):
-        raise FlexrobotError(f"tune_pid: every candidate bandwidth failed on '{trajectory.name}': {candidates} Hz")
-    gains = pid_gains_from_bandwidth(inertia, candidates[best])
+    name = getattr(trajectory, "name", "trajectory")
+    if simulate is None:
+        best = len(candidates) - 1
+        return PIDTuning(**{k: np.asarray(v, float) for k, v in candidates[best].items()},
+                         bandwidth_hz=labels[best] if labels else None, inertia_kg_m2=inertia,
+                         feedforward=feedforward, trajectory_name=name, candidates_hz=labels, costs=costs,
+                         candidates=list(candidates))
+    return select_tuning(candidates, costs, feedforward, name, bandwidths_hz=labels or None, inertia_kg_m2=inertia)
+
+
+def select_tuning(candidates, costs, feedforward: bool = True, trajectory_name: str = "tuning-circle-jump",
+                  bandwidths_hz=None, inertia_kg_m2=None) -> PIDTuning:
+    """The selection of :func:`tune_pid` on costs computed elsewhere (e.g. in parallel): the cheapest
+    candidate wins, ties go to the earlier one; inf or NaN costs (failed runs) never win.
+
+    Parameters
+    ----------
+    candidates : list of dict
+        Candidate gains.
+    costs : sequence of float
+        The cost of each.
+    bandwidths_hz : sequence of float, optional
+        The bandwidths the candidates were placed at (recorded in the result).
+    """
+    costs = [float(c) if np.isfinite(c) else float("inf") for c in costs]
+    if len(costs) != len(candidates) or not candidates:
+        raise FlexrobotError("tune_pid: one cost per candidate is needed")
+    best = int(np.argmin(costs))  # the first minimum
+    if not np.isfinite(costs[best]):
+        raise FlexrobotError(f"tune_pid: every candidate failed on '{trajectory_name}'")
+    labels = [] if bandwidths_hz is None else [float(f) for f in bandwidths_hz]
     return PIDTuning(
-        **gains, bandwidth_hz=candidates[best], inertia_kg_m2=inertia, feedforward=feedforward,
-        trajectory_name=getattr(trajectory, "name", "trajectory"), candidates_hz=candidates, costs=costs,
+        **{k: np.asarray(v, dtype=float) for k, v in candidates[best].items()},
+        bandwidth_hz=labels[best] if labels else None,
+        inertia_kg_m2=None if inertia_kg_m2 is None else np.asarray(inertia_kg_m2, dtype=float),
+        feedforward=feedforward, trajectory_name=trajectory_name, candidates_hz=labels, costs=costs,
+        candidates=list(candidates),
     )

@@ -22,15 +22,20 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import FlexrobotError
-from .base import Controller, gain_scalar, gain_vector, read_measurement, require_model
+from .base import DEFAULT_FUSION_HZ, Controller, gain_scalar, gain_vector, read_measurement, require_model
 from .feedforward import make_tau0
 
-#: Default sliding-surface slope c (1/s) and reaching gains k1 (rad/s^2), k2 (1/s).
-DEFAULT_C_1_S = 15.0
-DEFAULT_K1_RAD_S2 = 1.0
-DEFAULT_K2_1_S = 25.0
-#: Default boundary-layer width phi of ``smc-bl`` (rad/s of s).
-DEFAULT_BOUNDARY_LAYER_RAD_S = 0.02
+#: Default sliding-surface slope c (1/s) and reaching gains k1 (rad/s^2), k2 (1/s), tuned for the paper
+#: robot (docs/control.md, "Tuning"): the collocated damping M0 (c + k2) ~ 0.7 x 185 = 130 N m s/rad is a
+#: third of the measured discrete-time limit (about 400 N m s/rad: 1 kHz, 200 Hz rate filter, the drive's
+#: local inertia); c = 90 and k2 = 95 maximise the stiffness M0 c k2 ~ 6000 N m/rad under that budget
+#: and were selected on the tuning circle; k1 M0 ~ 2 N m (friction level) is the switching amplitude.
+DEFAULT_C_1_S = 90.0
+DEFAULT_K1_RAD_S2 = 3.0
+DEFAULT_K2_1_S = 95.0
+#: Default boundary-layer width phi of ``smc-bl`` and ``asmnn`` (rad/s of s): inside the layer the switching
+#: adds the linear gain k1/phi = 60 1/s to k2 (still within the damping budget).
+DEFAULT_BOUNDARY_LAYER_RAD_S = 0.05
 
 
 def reaching_direction(s: np.ndarray, boundary_layer_rad_s=None) -> np.ndarray:
@@ -75,8 +80,15 @@ class SlidingModeController(Controller):
         A shared feedforward table.
     tau0_dt_s : float
         Grid step of a feedforward table built here (s).
-    measurement : {"encoders", "platform"}
+    inertia : {"desired", "measured"}
+        Where M0 is evaluated: at the desired configuration theta_d(t) (default; computed with tau_0, in
+        advance) or at the measured theta (one forward kinematics per call). Any symmetric positive
+        definite M0 keeps the Lyapunov argument (docs/control.md); near the trajectory both are equal to
+        first order.
+    measurement : {"encoders", "platform", "fused"}
         Source of the error in s.
+    fusion_hz : float
+        Cut-off of the complementary filter of ``measurement="fused"`` (Hz).
     control_rate_hz : float
         Calls per second.
 
@@ -98,11 +110,16 @@ class SlidingModeController(Controller):
         boundary_layer_rad_s=None,
         tau0=None,
         tau0_dt_s: float = 1e-3,
+        inertia: str = "desired",
         measurement: str = "encoders",
+        fusion_hz: float = DEFAULT_FUSION_HZ,
         control_rate_hz: float = 1000.0,
     ):
-        super().__init__(reference, control_rate_hz, measurement)
+        super().__init__(reference, control_rate_hz, measurement, fusion_hz)
         self.model = require_model(model, self.name)
+        if inertia not in ("desired", "measured"):
+            raise FlexrobotError(f"inertia '{inertia}': expected 'desired' or 'measured'")
+        self.inertia = inertia
         self.c = gain_vector("c_1_s", c_1_s, positive=True)
         self.k1 = gain_scalar("k1_rad_s2", k1_rad_s2)
         self.k2 = gain_scalar("k2_1_s", k2_1_s)
@@ -117,10 +134,16 @@ class SlidingModeController(Controller):
         super().reset()
         self.last_s = np.zeros(3)
 
-    def sliding_torque(self, theta: np.ndarray, e_dot: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """tau_f = -M0(theta) [c e_dot + k1 sig(s) + k2 s] (3,), N m."""
+    def nominal_inertia(self, t_s: float, theta: np.ndarray) -> np.ndarray:
+        """M0 (3, 3), kg m^2, at theta_d(t_s) or at the measured ``theta`` (see ``inertia``)."""
+        if self.inertia == "desired":
+            return self.tau0.inertia(t_s)
+        return self.model.mass_matrix(theta)
+
+    def sliding_torque(self, theta: np.ndarray, e_dot: np.ndarray, s: np.ndarray, t_s: float = 0.0) -> np.ndarray:
+        """tau_f = -M0 [c e_dot + k1 sig(s) + k2 s] (3,), N m."""
         sig = reaching_direction(s, self.boundary_layer_rad_s)
-        return -self.model.mass_matrix(theta) @ (self.c * e_dot + self.k1 * sig + self.k2 * s)
+        return -self.nominal_inertia(t_s, theta) @ (self.c * e_dot + self.k1 * sig + self.k2 * s)
 
     def compensation(self, t_s: float, dt_s: float, e: np.ndarray, e_dot: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Extra torque tau_d added to tau_0 + tau_f (none here; the network in ASMNN)."""
@@ -133,4 +156,4 @@ class SlidingModeController(Controller):
         s = e_dot + self.c * e
         self.last_s = s
         theta = read_measurement(measurement, "theta1_rad")
-        return self.tau0(t_s) + self.sliding_torque(theta, e_dot, s) + self.compensation(t_s, dt, e, e_dot, s)
+        return self.tau0(t_s) + self.sliding_torque(theta, e_dot, s, t_s) + self.compensation(t_s, dt, e, e_dot, s)

@@ -1,0 +1,73 @@
+"""Trajectories on which controllers are tuned and networks are trained (never the test trajectory).
+
+* :func:`~flexrobot.control.pid.tuning_trajectory`: a small off-centre circle (gains are selected on it).
+* :func:`training_trajectory`: a three-axis Lissajous figure that sweeps the working region of the paper
+  circle (box +-0.11 m in X and Y, +-0.03 m in Z about (0, 0, -0.70) m) at several speeds, so that the
+  offline-trained network sees the drive angles, rates and accelerations it will meet, instead of
+  extrapolating from one circle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import FlexrobotError
+from ..trajectories import Trajectory
+
+
+def _ramped_time(t: float, ramp_s: float):
+    """tau(t) with tau_dot = S(t / ramp_s), S(x) = 10x^3 - 15x^4 + 6x^5 (0 -> 1): (tau, tau_dot, tau_ddot)."""
+    if ramp_s <= 0.0:
+        return t, 1.0, 0.0
+    if t <= 0.0:
+        return 0.0, 0.0, 0.0
+    if t >= ramp_s:
+        return t - 0.5 * ramp_s, 1.0, 0.0
+    x = t / ramp_s
+    tau = ramp_s * (2.5 * x**4 - 3.0 * x**5 + x**6)
+    rate = 10 * x**3 - 15 * x**4 + 6 * x**5
+    accel = (30 * x**2 - 60 * x**3 + 30 * x**4) / ramp_s
+    return tau, rate, accel
+
+
+@dataclass(frozen=True)
+class LissajousTrajectory(Trajectory):
+    """P_j(t) = c_j + a_j sin(omega_j tau(t) + phi_j) per axis j, tau the ramped time (starts at rest).
+
+    Attributes
+    ----------
+    center_m, amplitude_m, omega_rad_s, phase_rad : tuples of 3 floats
+    ramp_s : float
+        Smooth start: the time runs up from rate 0 to 1 over ``ramp_s`` (0: none).
+    """
+
+    center_m: tuple = (0.0, 0.0, -0.70)
+    amplitude_m: tuple = (0.11, 0.11, 0.03)
+    omega_rad_s: tuple = (2.1, 3.0, 1.3)
+    phase_rad: tuple = (0.0, 0.0, 0.0)
+    ramp_s: float = 0.5
+    name: str = "training-lissajous"
+
+    def __post_init__(self):
+        for field in (self.center_m, self.amplitude_m, self.omega_rad_s, self.phase_rad):
+            if len(field) != 3:
+                raise FlexrobotError("Lissajous trajectory: centre, amplitude, omega and phase need 3 values each")
+
+    def state(self, t: float):
+        tau, rate, accel = _ramped_time(float(t), self.ramp_s)
+        c, a = np.asarray(self.center_m, float), np.asarray(self.amplitude_m, float)
+        w, ph = np.asarray(self.omega_rad_s, float), np.asarray(self.phase_rad, float)
+        arg = w * tau + ph
+        s, co = np.sin(arg), np.cos(arg)
+        p = c + a * s
+        v = a * w * co * rate
+        acc = -a * w * w * s * rate**2 + a * w * co * accel
+        return p, v, acc
+
+
+def training_trajectory() -> LissajousTrajectory:
+    """The trajectory of the offline training runs (see the module docstring); starts at rest at the
+    centre of the working region, sweeps it in about 6 s."""
+    return LissajousTrajectory()

@@ -152,9 +152,12 @@ def cmd_simulate(args):
                         disturbance_Nm=args.disturbance, elements=cfg.fem.elements)
     if args.rate > 1.0 / args.step + 1e-9:
         raise FlexrobotError(f"control rate {args.rate:g} Hz is above the simulation rate {1.0 / args.step:g} Hz")
+    from .experiments.control import measurement_of
+
     params = {"control_rate_hz": args.rate}
-    if args.measurement:
-        params["measurement"] = args.measurement
+    measurement = args.measurement or measurement_of(args.controller)
+    if measurement:
+        params["measurement"] = measurement
     t0 = time.perf_counter()
     controller = build_controller(args.controller, cfg.with_load(0.0), scenario, trajectory, **params)
     plant = None
@@ -269,8 +272,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="relative error of the nominal masses (default 0.10)")
     p.add_argument("--disturbance", type=_non_negative_float, default=0.0,
                    help="amplitude (N m) of a 1 Hz disturbance torque on every drive")
-    p.add_argument("--measurement", choices=["encoders", "platform"], default=None,
-                   help="error source of the controller (default: the controller's own)")
+    p.add_argument("--measurement", choices=["encoders", "platform", "fused"], default=None,
+                   help="error source of the controller: drive encoders, platform position (laser tracker), "
+                        "or fused (encoders above 1 Hz, tracker below; what the paper experiments use for "
+                        "every controller but pid and pid-ff). Default: as in the paper experiments")
     p.add_argument("--rate", type=_positive_float, default=1000.0, help="control rate in Hz (default 1000)")
     p.add_argument("--step", type=_positive_float, default=1e-3, help="integrator step in s (default 0.001)")
     p.add_argument("--elements", type=_positive_int, default=None, help="beam elements per driven link of the plant")

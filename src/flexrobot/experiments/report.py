@@ -8,7 +8,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from .. import __version__
-from . import compare, model
+from . import compare, control, model
 
 
 def sections():
@@ -17,6 +17,7 @@ def sections():
         ("model: drive torques", model.torques_experiment),
         ("model: elastic deviation", model.deviation_experiment),
         ("model: natural frequencies", model.modes_experiment),
+        *control.SECTIONS,
         ("cross-check: Exudyn", compare.compare_experiment),
     ]
 

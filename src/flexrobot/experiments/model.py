@@ -34,6 +34,7 @@ def torques_experiment(out, t_end_s: float = 3.5, progress: bool = False) -> str
              "a velocity jump, so both start with an impulsive velocity (projected onto the constraints).", "",
              "| robot | model | RMS torque chain 1 / 2 / 3 (N·m) | min / max torque (N·m) | wall (s) |",
              "|---|---|---|---|---|"]
+    after = []
     for variant in VARIANTS:
         cfg = default_config(variant)
         runs = {}
@@ -59,13 +60,11 @@ def torques_experiment(out, t_end_s: float = 3.5, progress: bool = False) -> str
         fig.savefig(fig_dir / name, dpi=110)
         plt.close(fig)
         diff = runs[False].tau_Nm - runs[True].tau_Nm
-        lines.append("")
-        lines.append(f"![torques {variant}](figures/{name})")
-        lines.append("")
-        lines.append(f"{variant}: flexible minus rigid torque, max |Δτ| per chain = "
-                     + ", ".join(f"{x:.3f}" for x in np.abs(diff).max(axis=0)) + " N·m (elastic coupling, "
-                     "mostly the vibration excited by the start).")
-        lines.append("")
+        after += ["", f"![torques {variant}](figures/{name})", "",
+                  f"{variant}: flexible minus rigid torque, max |Δτ| per chain = "
+                  + ", ".join(f"{x:.3f}" for x in np.abs(diff).max(axis=0)) + " N·m (elastic coupling, "
+                  "mostly the vibration excited by the start).", ""]
+    lines += after
     lines.append("Paper: the two models show the same trend, the ADAMS model's torques somewhat larger. "
                  "Our robot is the SPEC's (the paper gives no geometry), so the values are not the paper's.")
     return "\n".join(lines) + "\n"
@@ -79,6 +78,7 @@ def deviation_experiment(out, t_end_s: float = 3.5) -> str:
              "from the desired point is elastic (static sag plus vibration). Payload k × 10.8 kg.", "",
              "| robot | load k | static sag X / Y / Z (mm) | max abs deviation X / Y / Z (mm) |",
              "|---|---|---|---|"]
+    after = []
     for variant in VARIANTS:
         fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
         for k in LOADS:
@@ -99,7 +99,8 @@ def deviation_experiment(out, t_end_s: float = 3.5) -> str:
         name = f"deviation_{variant}.png"
         fig.savefig(fig_dir / name, dpi=110)
         plt.close(fig)
-        lines += ["", f"![deviation {variant}](figures/{name})", ""]
+        after += ["", f"![deviation {variant}](figures/{name})", ""]
+    lines += after
     lines.append("SPEC check: with 70 GPa the sag under a 5× payload is a few tenths of a millimetre, about three "
                  "times smaller with the printed 2.07e11 Pa.")
     return "\n".join(lines) + "\n"

@@ -42,8 +42,11 @@ from ..trajectories import paper_circle
 # --------------------------------------------------------------------------------------------------------
 # What is run
 
-#: The robot (SPEC sections 1-2).
-VARIANT = "paper-robot"
+#: The robot (SPEC sections 1-2). The report runs Table 5 a second time, in a fresh process, on the
+#: ``table2-as-printed`` variant (SPEC section 2: main results for both) by setting this variable.
+VARIANT = os.environ.get("FLEXROBOT_CONTROL_VARIANT", "paper-robot")
+#: Figure-name suffix of a non-default variant (so its figures do not overwrite the default's).
+_SUFFIX = "" if VARIANT == "paper-robot" else f"_{VARIANT}"
 #: Test runs: one revolution of the paper circle (omega = 2 rad/s).
 T_TEST_S = float(np.pi)
 #: "After the initial transient": RMS errors are also given over t >= this (s).
@@ -676,7 +679,8 @@ def table5_section(out) -> str:
     keys = [_key(n, k) for n in ("pid", "asmnn", "ctc") for k in LOADS]
     _prefetch(keys)
     fig_dir = out / "figures"
-    lines = ["## PID with the paper's gains against the ASMNN (Figs. 22-24, Table 5)", "",
+    robot = "" if not _SUFFIX else f", robot `{VARIANT}`"
+    lines = [f"## PID with the paper's gains against the ASMNN (Figs. 22-24, Table 5{robot})", "",
              "PID: the paper's K_P = diag(100, 150, 100), K_I = diag(0.2, 0.1, 0.1), K_D = diag(50, 50, 48), read as "
              "drive-space gains in N·m/rad, N·m/(rad·s), N·m·s/rad on the encoders, without feedforward (Fig. 20). "
              "Paper circle, one revolution.", "", _describe(), "", _measurement_note(), "",
@@ -699,9 +703,9 @@ def table5_section(out) -> str:
         checks.append((k, half, below, mc, tail))
         _axis_figure([("PID, paper gains", p, "--"), ("ASMNN", a, "-")],
                      f"Platform tracking error, PID vs ASMNN, k = {k} (paper Figs. 22-24)",
-                     fig_dir / f"control_fig22_24_k{k}.png")
+                     fig_dir / f"control_fig22_24_k{k}{_SUFFIX}.png")
         _torque_figure([("PID, paper gains", p, "--"), ("ASMNN", a, "-")],
-                       f"Drive torques, PID vs ASMNN, k = {k}", fig_dir / f"control_torques_k{k}.png")
+                       f"Drive torques, PID vs ASMNN, k = {k}", fig_dir / f"control_torques_k{k}{_SUFFIX}.png")
     lines += ["", "Targets of the project (issue 3), measured:", "",
               "| k | ASMNN ≤ ½ PID on every axis | ASMNN below CTC on ≥ 2 axes (CTC max X / Y / Z, mm) | "
               "ASMNN RMS for t ≥ 1 s X / Y / Z (mm), target < 0.1 at k = 5 |", "|---|---|---|---|"]
@@ -710,8 +714,8 @@ def table5_section(out) -> str:
         lines.append(f"| {k} | {'✓' if half else '✗'} | {'✓' if below >= 2 else '✗'} ({below} of 3; {_axes3(mc)}) | "
                      f"{_axes3(tail, 4)}{tail_ok} |")
     for k in LOADS:
-        lines += ["", _img(f"control_fig22_24_k{k}.png", f"Figs. 22-24 k={k}"), "",
-                  _img(f"control_torques_k{k}.png", f"torques k={k}")]
+        lines += ["", _img(f"control_fig22_24_k{k}{_SUFFIX}.png", f"Figs. 22-24 k={k}"), "",
+                  _img(f"control_torques_k{k}{_SUFFIX}.png", f"torques k={k}")]
     lines += ["", "Read with care: our PID is the paper's numbers in one interpretation (SI, drive space, no "
               "feedforward); on this robot it is a weak controller (gravity alone leaves ≈ 0.1 rad at K_P = 100 "
               "N·m/rad), so the reductions are far larger than the paper's 12-50 %. The fair baselines are in the next "
@@ -821,12 +825,30 @@ def robustness_section(out) -> str:
 
 
 #: (title, function(out) -> markdown) of the control sections, in report order.
+def table5_printed_modulus_section(out) -> str:
+    """Table 5 again on the ``table2-as-printed`` robot (driven link E = 2.07e11 Pa), in a fresh process."""
+    import subprocess
+    import sys
+
+    variant = "table2-as-printed"
+    env = {**os.environ, "FLEXROBOT_CONTROL_VARIANT": variant, "FLEXROBOT_CONTROL_PREFETCH": "0"}
+    done = subprocess.run([sys.executable, "-m", "flexrobot.experiments.control", str(out), "--only", "Table 5"],
+                          env=env, capture_output=True, text=True)
+    if done.returncode != 0:
+        return (f"## Table 5 on the `{variant}` robot\n\nThe run failed:\n\n```\n"
+                + done.stderr[-2000:] + "\n```\n")
+    text = (out / f"report_control_{variant}.md").read_text()
+    (out / f"report_control_{variant}.md").unlink()
+    return text
+
+
 SECTIONS = [
     ("control: offline training of the network (Table 3, Fig. 10, Table 4)", training_section),
     ("control: convergence of the tracking error (Figs. 11-13)", convergence_section),
     ("control: tracking under payload (Figs. 14-16)", payload_section),
     ("control: elastic deflection with and without feedback (Figs. 17-19)", deflection_section),
     ("control: PID against ASMNN (Figs. 22-24, Table 5)", table5_section),
+    ("control: PID against ASMNN on the table2-as-printed robot (Table 5)", table5_printed_modulus_section),
     ("control: every controller under every load", comparison_section),
     ("control: ablation of the ASMNN", ablation_section),
     ("control: robustness to the nominal mass error", robustness_section),
@@ -834,21 +856,29 @@ SECTIONS = [
 
 
 def main(argv=None) -> int:
-    """``python -m flexrobot.experiments.control [OUT]``: the control sections alone into OUT/report_control.md."""
+    """``python -m flexrobot.experiments.control [OUT] [--only TEXT]``: the control sections (those whose title
+    contains TEXT) alone into OUT/report_control.md (OUT/report_control_<variant>.md for another robot)."""
     import sys
     from pathlib import Path
 
-    args = sys.argv[1:] if argv is None else argv
+    args = list(sys.argv[1:] if argv is None else argv)
+    only = None
+    if "--only" in args:
+        i = args.index("--only")
+        only = args[i + 1]
+        del args[i:i + 2]
     out = Path(args[0] if args else "results/control")
     (out / "figures").mkdir(parents=True, exist_ok=True)
     parts = []
     t0 = time.perf_counter()
     for title, func in SECTIONS:
+        if (only is not None and only not in title) or func is table5_printed_modulus_section:
+            continue
         t1 = time.perf_counter()
         print(f"{title} ...", flush=True)
         parts.append(func(out))
         print(f"      done in {time.perf_counter() - t1:.1f} s", flush=True)
-    (out / "report_control.md").write_text("\n".join(parts))
+    (out / f"report_control{_SUFFIX}.md").write_text("\n".join(parts))
     print(f"control sections: {time.perf_counter() - t0:.1f} s wall", flush=True)
     return 0
 

@@ -133,3 +133,12 @@ def test_pid_tuned_accepts_a_tuning(setup):
     tuning = PIDTuning(np.full(3, 900.0), np.full(3, 3000.0), np.full(3, 40.0), 4.0, np.ones(3), True, "t")
     ctrl = make_controller("pid-tuned", reference=ref, model=model, tuning=tuning)
     np.testing.assert_array_equal(ctrl.kd, 40.0)
+
+
+def test_settling_time_into_the_band():
+    from flexrobot.simulation import settling_time
+
+    t = np.linspace(0.0, 1.0, 11)
+    assert settling_time(t, np.array([3, 2, 1, 0.6, 0.4, 0.3, 0.6, 0.2, 0.1, 0.1, 0.1])) == pytest.approx(0.7)
+    assert settling_time(t, np.full(11, 0.1)) == 0.0
+    assert settling_time(t, np.full(11, 2.0)) is None  # never settles

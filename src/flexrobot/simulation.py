@@ -134,12 +134,18 @@ class Sensors:
                 "platform_m": p, "platform_dot_m_s": p_dot}
 
 
-def settling_time(t_s, error_norm_mm, floor_mm: float = 0.05) -> float:
-    """Time after which the error norm stays below max(floor, 2 x its RMS over the last quarter of the run)."""
-    tail = error_norm_mm[int(0.75 * len(error_norm_mm)):]
-    band = max(floor_mm, 2.0 * float(np.sqrt(np.mean(tail**2))))
-    above = np.nonzero(error_norm_mm > band)[0]
-    return float(t_s[above[-1]]) if len(above) else float(t_s[0])
+#: Settling band of the platform-centre error norm (mm): the project's precision scale.
+SETTLING_BAND_MM = 0.5
+
+
+def settling_time(t_s, error_norm_mm, band_mm: float = SETTLING_BAND_MM):
+    """Time (s) after which the error norm stays below ``band_mm``; None if it is outside at the end."""
+    above = np.nonzero(np.asarray(error_norm_mm) > band_mm)[0]
+    if not len(above):
+        return float(t_s[0])
+    if above[-1] == len(error_norm_mm) - 1:
+        return None
+    return float(t_s[above[-1] + 1])
 
 
 def tuning_cost(results: Results, tail_from_s: float = 1.0, tail_weight: float = 10.0) -> float:

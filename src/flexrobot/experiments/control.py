@@ -407,6 +407,12 @@ def _f(x, d=3):
     return f"{x:.{d}f}"
 
 
+def _settling(res) -> str:
+    """Settling time (s) into the SETTLING_BAND_MM band, or a dash if the run ends outside it."""
+    t = res.info.get("settling_time_s")
+    return "—" if t is None else f"{t:.3f}"
+
+
 def _axes3(v, d=3):
     return " / ".join(_f(float(x), d) for x in v)
 
@@ -616,7 +622,7 @@ def payload_section(out) -> str:
         r = run("asmnn", k)
         s = r.summary()
         lines.append(f"| {k} | {_axes3(max_mm(r))} | {_axes3(s['rms_dev_mm'].values())} | {_axes3(tail_rms_mm(r), 4)} "
-                     f"| {r.info.get('settling_time_s', float('nan')):.3f} |")
+                     f"| {_settling(r)} |")
     lines += ["", _img("control_fig14_16_payload.png", "Figs. 14-16"), "",
               _img("control_fig14_16_payload_zoom.png", "Figs. 14-16 zoom"), "",
               "Paper: the vibration grows with the load, is suppressed and settles. Ours: the same trend; the heavier "
@@ -732,7 +738,7 @@ def comparison_section(out) -> str:
              "Paper circle, one revolution (π s). Chattering: total variation of the drive torque per second, "
              "Σ|Δτ|/T per drive (mean of the three). Elastic energy: the driven links' strain energy (J), mean and "
              "max over the run; vibration: RMS of the tip deflection above ≈ 5 Hz (µm). Settling time: after it the "
-             "error norm stays within max(0.05 mm, 2 × its RMS over the last quarter).", "", _describe(), "",
+             "platform error norm stays below 0.5 mm (— if the run ends outside that band).", "", _describe(), "",
              _measurement_note(), "",
              "| k | controller | meas. | max X / Y / Z (mm) | RMS X / Y / Z (mm) | RMS t ≥ 1 s X / Y / Z (mm) | "
              "settling (s) | RMS τ (N·m) | chattering (N·m/s) | strain energy mean / max (J) | vibration (µm) |",
@@ -746,7 +752,7 @@ def comparison_section(out) -> str:
             lines.append(
                 f"| {k} | {n}{_status(r)} | {r.info.get('measurement', '')} | {_axes3(max_mm(r))} | "
                 f"{_axes3(s['rms_dev_mm'].values())} | {_axes3(tail_rms_mm(r), 4)} | "
-                f"{r.info.get('settling_time_s', float('nan')):.3f} | {np.mean(s['rms_torque_Nm']):.1f} | {tv:.0f} | "
+                f"{_settling(r)} | {np.mean(s['rms_torque_Nm']):.1f} | {tv:.0f} | "
                 f"{float(np.mean(se)):.4f} / {float(np.max(se)):.4f} | {vibration_um(r):.2f} |")
     lines.append("")
     cands = default_pid_candidates()

@@ -28,11 +28,6 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack((a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1), axis=-1)
 
 
-def skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrix: skew(a) @ b = a x b."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 @dataclass(frozen=True)
 class ChainGeometry:
     """Constant description of chain ``index`` (0, 1, 2): axes, base joint and link lengths (m)."""

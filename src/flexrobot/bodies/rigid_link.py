@@ -29,8 +29,3 @@ class RodModel:
     @property
     def weights_kg(self) -> np.ndarray:
         return np.full(2, 0.5 * self.mass_kg)
-
-    @property
-    def inertia_about_end_kg_m2(self) -> float:
-        """m l^2 / 3 (for tests)."""
-        return self.mass_kg * self.length_m**2 / 3.0

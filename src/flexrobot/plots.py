@@ -8,6 +8,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+def save_figure(fig, path, dpi: int = 110) -> None:
+    """Lay out, write (PNG) and close a figure."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+
+
 def plot_torques(results, path, title: str | None = None):
     """The three drive torques against time (paper Figs. 6-8)."""
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -18,9 +25,7 @@ def plot_torques(results, path, title: str | None = None):
     ax.set_title(title or "Drive torques")
     ax.grid(True, alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)
 
 
 def plot_deviation(results, path, title: str | None = None):
@@ -33,6 +38,4 @@ def plot_deviation(results, path, title: str | None = None):
         axes[i].grid(True, alpha=0.3)
     axes[-1].set_xlabel("time t (s)")
     axes[0].set_title(title or "Platform deviation from the desired trajectory")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    save_figure(fig, path, dpi=120)

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..config import default_config
 from ..dynamics import PrescribedDriveRun
-from ..plots import plt
+from ..plots import plt, save_figure
 from ..trajectories import smooth_circle
 
 TOLERANCES = {"rigid": (1e-3, None), "flexible": (0.02, 0.10)}  # (torque / RMS, deviation / peak)
@@ -81,9 +81,7 @@ def _plot(c: Comparison, path):
     axes[0, 1].set_title("Platform deviation from the desired point")
     axes[-1, 0].set_xlabel("time t (s)")
     axes[-1, 1].set_xlabel("time t (s)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def static_sag_convergence(load: float = 3.0, meshes=(2, 4, 8)):

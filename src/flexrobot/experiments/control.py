@@ -35,7 +35,7 @@ from ..control.rbf import N_INPUTS, PAPER_WIDTH, RBFNetwork
 from ..errors import SimulationError
 from ..inverse_dynamics import RigidModel
 from ..kinematics import Kinematics
-from ..plots import plt
+from ..plots import plt, save_figure
 from ..simulation import Scenario, simulate_closed_loop, tuning_cost
 from ..trajectories import paper_circle
 
@@ -452,9 +452,7 @@ def _axis_figure(curves, title, path, t_max=None, ylim=None):
     axes[0].legend(fontsize=8, loc="best")
     axes[0].set_title(title)
     axes[-1].set_xlabel("time t (s)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _torque_figure(curves, title, path):
@@ -468,9 +466,7 @@ def _torque_figure(curves, title, path):
     axes[0].legend(fontsize=8)
     axes[0].set_title(title)
     axes[-1].set_xlabel("time t (s)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _img(name, alt):
@@ -547,9 +543,7 @@ def training_section(out) -> str:
     ax.set_title(f"Offline training, k = {load} (paper Fig. 10)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(fig_dir / "control_fig10_error_index.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, fig_dir / "control_fig10_error_index.png")
     lines += [_img("control_fig10_error_index.png", "Fig. 10 error index"), ""]
     # Table 4: held-out samples
     net = network(5)
@@ -652,9 +646,7 @@ def deflection_section(out) -> str:
     axes[0].legend(fontsize=8)
     axes[0].set_title("Driven-link tip elastic deflection, k = 0 (paper Figs. 17-19)")
     axes[-1].set_xlabel("time t (s)")
-    fig.tight_layout()
-    fig.savefig(fig_dir / "control_fig17_19_deflection.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, fig_dir / "control_fig17_19_deflection.png")
     lines = ["## Elastic deflection of the driven links with and without feedback (Figs. 17-19)", "",
              "Tip deflection of each driven link in its floating frame (norm, mm), k = 0, paper circle. 'No feedback': "
              "the drives are prescribed on the rigid inverse kinematics (the joint motion of an ideal, infinitely "
@@ -821,9 +813,7 @@ def robustness_section(out) -> str:
     ax.set_title(f"Robustness to the nominal mass error, k = {ROBUST_LOAD}")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(fig_dir / "control_robustness.png", dpi=110)
-    plt.close(fig)
+    save_figure(fig, fig_dir / "control_robustness.png")
     lines += ["", _img("control_robustness.png", "robustness"), "",
               f"Runtime of the control runs so far: {_STATS['runs']} test runs, {_STATS['sim_s']:.0f} simulated seconds "
               f"(incl. training and tuning runs) in {_STATS['wall_s']:.0f} s wall with {WORKERS} worker(s).", ""]

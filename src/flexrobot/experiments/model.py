@@ -13,7 +13,7 @@ import numpy as np
 from ..config import default_config
 from ..dynamics import PrescribedDriveRun, linearized_modes
 from ..fem.modes import link_modes
-from ..plots import plt
+from ..plots import plt, save_figure
 from ..trajectories import paper_circle, smooth_circle
 
 VARIANTS = ("paper-robot", "table2-as-printed")
@@ -55,10 +55,8 @@ def torques_experiment(out, t_end_s: float = 3.5, progress: bool = False) -> str
         axes[0].legend()
         axes[0].set_title(f"Drive torques, paper circle ({variant})")
         axes[-1].set_xlabel("time t (s)")
-        fig.tight_layout()
         name = f"torques_{variant}.png"
-        fig.savefig(fig_dir / name, dpi=110)
-        plt.close(fig)
+        save_figure(fig, fig_dir / name)
         diff = runs[False].tau_Nm - runs[True].tau_Nm
         after += ["", f"![torques {variant}](figures/{name})", "",
                   f"{variant}: flexible minus rigid torque, max |Δτ| per chain = "
@@ -95,10 +93,8 @@ def deviation_experiment(out, t_end_s: float = 3.5) -> str:
         axes[0].legend()
         axes[0].set_title(f"Platform elastic deviation, smooth circle ({variant})")
         axes[-1].set_xlabel("time t (s)")
-        fig.tight_layout()
         name = f"deviation_{variant}.png"
-        fig.savefig(fig_dir / name, dpi=110)
-        plt.close(fig)
+        save_figure(fig, fig_dir / name)
         after += ["", f"![deviation {variant}](figures/{name})", ""]
     lines += after
     lines.append("SPEC check: with 70 GPa the sag under a 5× payload is a few tenths of a millimetre, about three "

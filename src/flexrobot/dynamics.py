@@ -140,8 +140,7 @@ class DriveTable:
         try:
             th, thd, thdd = kinematics.joint_trajectories(p, pd, pdd, check_every=every)
         except WorkspaceError:
-            for t in times:  # find the first bad instant, to name it
-                self._evaluate(t)
+            kinematics.check_trajectory(trajectory, times)  # names the first bad instant
             raise
         self.table = np.stack((th[:, :, 0], thd[:, :, 0], thdd[:, :, 0]), axis=1)
 
@@ -149,11 +148,7 @@ class DriveTable:
     CHECK_EVERY_S = 0.01
 
     def _evaluate(self, t):
-        p, pd, pdd = self.trajectory.state(t)
-        try:
-            th, thd, thdd = self.kin.joint_trajectory(p, pd, pdd)
-        except WorkspaceError as err:
-            raise WorkspaceError(f"trajectory at t = {t:.4g} s: {err}") from None
+        th, thd, thdd = self.kin.joint_trajectory(*self.trajectory.state(t))
         return np.array([th[:, 0], thd[:, 0], thdd[:, 0]])
 
     def __call__(self, t):

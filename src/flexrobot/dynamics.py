@@ -18,7 +18,7 @@ import numpy as np
 from .envelope import Envelope
 from .errors import SimulationError
 from .chain import chains_from_config
-from .integrators import IntegratorState
+from .integrators import IntegratorState, kkt_matrix
 from .kinematics import Kinematics
 from .results import STATES_EVERY_S, Results
 from .sensors import Measurement, strain_output
@@ -122,15 +122,12 @@ def static_equilibrium(system: ConstrainedSystem, q0, t0: float = 0.0, tol: floa
     q = np.array(q0, dtype=float)
     lam = np.zeros(m)
     zero = np.zeros(n)
-    kkt = np.zeros((n + m, n + m))
-    kkt[:n, :n] = system.tangent_k
+    kkt = np.empty((n + m, n + m))
     for _ in range(max_iter):
         _, force = system.residual_parts(q, zero, t0)
         phi_q = system.constraint_jacobian(q, t0)
         res = np.concatenate((phi_q.T @ lam - force, system.constraints(q, t0)))
-        kkt[:n, n:] = phi_q.T
-        kkt[n:, :n] = phi_q
-        step = np.linalg.solve(kkt, -res)
+        step = np.linalg.solve(kkt_matrix(system.tangent_k, phi_q, out=kkt), -res)
         q += step[:n]
         lam += step[n:]
         if not np.all(np.isfinite(step)):
@@ -168,11 +165,8 @@ def consistent_state(system: ConstrainedSystem, q, v_guess, t, tau=None):
     """Project ``v_guess`` onto the velocity constraints (mass metric) and solve for q_ddot and lambda."""
     mass, force = system.residual_parts(q, v_guess, t, tau)
     phi_q = system.constraint_jacobian(q, t)
-    n, m = system.n, system.n_constraints
-    kkt = np.zeros((n + m, n + m))
-    kkt[:n, :n] = mass
-    kkt[:n, n:] = phi_q.T
-    kkt[n:, :n] = phi_q
+    n = system.n
+    kkt = kkt_matrix(mass, phi_q)
     rhs = np.concatenate((np.zeros(n), -system.constraint_time_derivative(t) - phi_q @ v_guess))
     v = v_guess + np.linalg.solve(kkt, rhs)[:n]
     mass, force = system.residual_parts(q, v, t, tau)

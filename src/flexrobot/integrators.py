@@ -50,6 +50,46 @@ _FAST = {"reassoc", "contract"}
 _SYMMETRY_TOL = 1e-12
 
 
+def kkt_matrix(upper, phi_q, out=None) -> np.ndarray:
+    """The saddle-point (KKT) matrix [[A, Phi_q^T], [Phi_q, 0]] of a constrained system: the one assembly.
+
+    Every dense solve with the constraint Jacobian bordering a square block goes through it: the Newton
+    matrix of the generalized-alpha step (A = M + (gamma'/beta') C_t + K_t / beta', the dense fallback of
+    :class:`GeneralizedAlpha`), the consistent initial state (A = M, :func:`flexrobot.dynamics.consistent_state`)
+    and the static equilibrium (A = K_t, :func:`flexrobot.dynamics.static_equilibrium`). The robot's compiled
+    step loop keeps its own copy inside the numba kernel (``stepper._factor_dense``), which cannot call this.
+
+    Parameters
+    ----------
+    upper : ndarray (n, n)
+        The upper-left block A (mass, stiffness or iteration matrix).
+    phi_q : ndarray (m, n)
+        The constraint Jacobian Phi_q.
+    out : ndarray (n + m, n + m), optional
+        Where to write it (a preallocated workspace); default a new array.
+
+    Returns
+    -------
+    ndarray (n + m, n + m)
+        ``out`` (or the new array) holding [[A, Phi_q^T], [Phi_q, 0]].
+
+    Examples
+    --------
+    >>> kkt_matrix(2.0 * np.eye(2), np.array([[1.0, 1.0]]))
+    array([[2., 0., 1.],
+           [0., 2., 1.],
+           [1., 1., 0.]])
+    """
+    n, m = phi_q.shape[1], phi_q.shape[0]
+    if out is None:
+        out = np.empty((n + m, n + m))
+    out[:n, :n] = upper
+    out[:n, n:] = phi_q.T
+    out[n:, :n] = phi_q
+    out[n:, n:] = 0.0
+    return out
+
+
 @njit(cache=True, fastmath=_FAST)
 def _cholesky_block(a, s, e):
     """Cholesky factor L (lower triangle, in place) of the symmetric part of a[s:e, s:e]. False if not
@@ -510,10 +550,7 @@ class GeneralizedAlpha:
             size = n + m
             if fac.lu.shape[0] != size:
                 fac.lu, fac.piv = np.zeros((size, size)), np.zeros(size, dtype=np.int64)
-            fac.lu[:n, :n] = mass + c_c * tc + c_k * tk
-            fac.lu[:n, n:] = phi_q.T
-            fac.lu[n:, :n] = phi_q
-            fac.lu[n:, n:] = 0.0
+            kkt_matrix(mass + c_c * tc + c_k * tk, phi_q, out=fac.lu)
             if not _lu_factor(fac.lu, fac.piv):
                 raise _NewtonFailure(f"t = {t1:.6g} s: the Newton iteration matrix is singular")
         self._fac_args = fac.arrays()

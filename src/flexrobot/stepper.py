@@ -165,7 +165,10 @@ def _solve_blocks(hf, u_ptr, u_col, bounds, touch, wt, sf, x):
 
 @njit(cache=True, fastmath=_FAST)
 def _factor_dense(mass, tk, tc, c_c, c_k, phi_q, bounds, lu, piv):
-    """LU of the whole iteration matrix (H on its blocks), the fallback. False if singular."""
+    """LU of the whole iteration matrix (H on its blocks), the fallback. False if singular.
+
+    The assembly is :func:`flexrobot.integrators.kkt_matrix`'s, written out here because a numba kernel
+    cannot call that numpy function (and H is filled on its diagonal blocks only)."""
     n, m = mass.shape[0], phi_q.shape[0]
     lu[:, :] = 0.0
     for b in range(bounds[0]):

@@ -16,6 +16,7 @@ import pytest
 pytest.importorskip("exudyn")
 
 from flexrobot.config import default_config  # noqa: E402
+from flexrobot.dynamics import DriveTable  # noqa: E402
 from flexrobot.errors import FlexrobotError  # noqa: E402
 from flexrobot.kinematics import Kinematics  # noqa: E402
 from flexrobot.trajectories import HoldTrajectory, smooth_circle  # noqa: E402
@@ -219,7 +220,7 @@ def test_first_natural_frequency_matches_spec(config):
 
     cfg = replace(config, damping=replace(config.damping, rayleigh_beta_s=0.0))
     hold = HoldTrajectory(tuple(P0))
-    model = ee._ExudynRobot(cfg, P0, False, 4, drive_offsets=ee._TrajectoryDrives(Kinematics(cfg), hold))
+    model = ee._ExudynRobot(cfg, P0, False, 4, drives=DriveTable(Kinematics(cfg), hold, 2.5e-4, 0.25))
     rec = []
     model.mbs.SetPostStepUserFunction(lambda mbs, t: rec.append((t, model.platform_position()[0])) or True)
     ss = model.ss

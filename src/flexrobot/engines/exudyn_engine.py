@@ -26,6 +26,7 @@ import time
 
 import numpy as np
 
+from ..dynamics import DriveTable
 from ..errors import FlexrobotError, SimulationError
 from ..kinematics import Kinematics
 from ..results import Results
@@ -70,15 +71,18 @@ class _ExudynRobot:
         Rigid driven links (uniform solid cylinders) instead of beam elements.
     elements : int
         Beam elements per driven link (flexible model).
-    drive_offsets : _TrajectoryDrives or None
-        Object with ``angles(t)`` (theta_1 - theta_1(reference), 3) and ``rates(t)`` (3): prescribed drives.
+    drives : flexrobot.dynamics.DriveTable or None
+        The prescribed drives ``drives(t) -> (theta_1, theta_1_dot, theta_1_ddot)`` (rad, rad/s, rad/s^2; the
+        table our engine's prescribed-drive runs use); the constraints hold theta_1 - theta_1(reference).
         None: drives are held at the reference angles by the same constraints (torque mode; the
         constraints are released by :meth:`release_drives`).
     theta_dot0, p_dot0 : arrays or None
         Initial joint rates (3x3) and platform velocity for a rigid initial velocity field.
+    kinematics : Kinematics, optional
+        The rigid mechanism's kinematics of ``config``'s geometry; default: built from ``config``.
     """
 
-    def __init__(self, config, p0, rigid, elements, drive_offsets=None, theta_dot0=None, p_dot0=None):
+    def __init__(self, config, p0, rigid, elements, drives=None, theta_dot0=None, p_dot0=None, kinematics=None):
         exu, eii, ep_t, rot2ep = _exudyn()
         self.exu, self.eii = exu, eii
         self.config = config
@@ -86,12 +90,12 @@ class _ExudynRobot:
         self.elements = None if rigid else int(elements)
         if not self.rigid and self.elements < 1:
             raise FlexrobotError(f"exudyn engine: elements = {elements!r}: need at least one beam element per driven link")
-        self.kin = Kinematics(config)
+        self.kin = Kinematics(config) if kinematics is None else kinematics
         self.p0 = np.asarray(p0, dtype=float)
         self.theta0 = self.kin.inverse(self.p0)
         td = np.zeros((3, 3)) if theta_dot0 is None else np.asarray(theta_dot0, dtype=float)
         pd = np.zeros(3) if p_dot0 is None else np.asarray(p_dot0, dtype=float)
-        self._drive_offsets = drive_offsets
+        self._drives = drives
         self._static_phase = False  # while True, prescribed offsets are frozen at t = 0
 
         self.SC = exu.SystemContainer()
@@ -161,7 +165,7 @@ class _ExudynRobot:
             # drive: relative rotation ground -> driving link about t_i (zero at the reference angle)
             m_rel = mbs.AddMarker(eii.MarkerBodiesRelativeRotationCoordinate(
                 bodyNumbers=[self.ground, b1], localPosition0=list(a), localPosition1=list(a - com1), axis0=list(t_ax)))
-            if drive_offsets is not None:
+            if drives is not None:
                 uf, uf_t = self._offset_functions(i)
                 cc = mbs.AddObject(eii.ObjectConnectorCoordinate(markerNumbers=[self._m_ground_coord, m_rel],
                                                                  offsetUserFunction=uf, offsetUserFunction_t=uf_t))
@@ -221,11 +225,13 @@ class _ExudynRobot:
 
     # -- construction helpers ----------------------------------------------------------------------
     def _offset_functions(self, i):
+        theta_ref = float(self.theta0[i, 0])
+
         def uf(mbs, t, item, l_off):
-            return 0.0 if self._static_phase else float(self._drive_offsets.angles(t)[i])
+            return 0.0 if self._static_phase else float(self._drives(t)[0, i]) - theta_ref
 
         def uf_t(mbs, t, item, l_off):
-            return 0.0 if self._static_phase else float(self._drive_offsets.rates(t)[i])
+            return 0.0 if self._static_phase else float(self._drives(t)[1, i])
 
         return uf, uf_t
 
@@ -355,43 +361,6 @@ class _ExudynRobot:
             self.mbs.SetObjectParameter(c, "activeConnector", False)
 
 
-class _TrajectoryDrives:
-    """theta_i1(t) - theta_i1(0) and its rate from the rigid IK of a trajectory, cached per time.
-
-    The solver asks for the offsets at every Newton iteration of a step at the same time, so one closed
-    form IK per chain and step suffices; the rates (needed only for initial accelerations) are computed
-    on demand.
-    """
-
-    def __init__(self, kin, trajectory):
-        self.kin, self.trajectory = kin, trajectory
-        th, thd, thdd = kin.joint_trajectory(*trajectory.state(0.0))
-        self.theta0, self.theta_dot0, self.theta_ddot0 = th, thd, thdd
-        self._angles, self._rates = {}, {}
-
-    def angles(self, t):
-        key = round(float(t), 12)
-        hit = self._angles.get(key)
-        if hit is None:
-            p = self.trajectory.position(key)
-            hit = np.array([self.kin.chain_ik(c, p)[0] for c in self.kin.chains]) - self.theta0[:, 0]
-            if len(self._angles) > 50000:
-                self._angles.clear()
-            self._angles[key] = hit
-        return hit
-
-    def rates(self, t):
-        key = round(float(t), 12)
-        hit = self._rates.get(key)
-        if hit is None:
-            _, thd, _ = self.kin.joint_trajectory(*self.trajectory.state(key))
-            hit = thd[:, 0]
-            if len(self._rates) > 50000:
-                self._rates.clear()
-            self._rates[key] = hit
-        return hit
-
-
 def simulate_prescribed(config, trajectory, t_end_s, rigid=False, elements=None, step_s=1e-3, load=None) -> Results:
     """Inverse dynamics by prescribed drives in Exudyn: drive torques and the actual platform centre.
 
@@ -436,11 +405,10 @@ def simulate_prescribed(config, trajectory, t_end_s, rigid=False, elements=None,
     kin = Kinematics(config)
     n_out = int(math.floor(t_end_s / OUTPUT_PERIOD_S + 1e-9)) + 1
     t_out = OUTPUT_PERIOD_S * np.arange(n_out)
-    kin.check_trajectory(trajectory, t_end_s, step_s)  # the whole trajectory, at every step, before simulating
-    drives = _TrajectoryDrives(kin, trajectory)
-    p0, pdot0, _ = trajectory.state(0.0)
-    model = _ExudynRobot(config, p0, rigid, elements, drive_offsets=drives,
-                         theta_dot0=drives.theta_dot0, p_dot0=pdot0)
+    drives = DriveTable(kin, trajectory, step_s, t_end_s)  # checks the whole trajectory at every step first
+    p0, pdot0, pddot0 = trajectory.state(0.0)
+    model = _ExudynRobot(config, p0, rigid, elements, drives=drives,
+                         theta_dot0=kin.joint_trajectory(p0, pdot0, pddot0)[1], p_dot0=pdot0, kinematics=kin)
     mbs, exu = model.mbs, model.exu
     # static equilibrium at the first point (drives held), keeping the rigid initial velocity field
     v0 = np.array(mbs.systemData.GetODE2Coordinates_t(configuration=exu.ConfigurationType.Initial))
@@ -520,6 +488,9 @@ class ExudynPlant:
         Integrator step (s); each :meth:`advance` is divided into steps of at most this size.
     p0 : array (3,), optional
         If given, :meth:`reset` is called with it.
+    kinematics : Kinematics, optional
+        The rigid mechanism's kinematics of ``config``'s geometry (a run passes its own, built once); default:
+        built from ``config``.
 
     Examples
     --------
@@ -530,9 +501,10 @@ class ExudynPlant:
     (0.002, array([ 0.1,  0. , -0.7]))
     """
 
-    def __init__(self, config, elements=None, rigid=False, step_s=1e-3, p0=None):
+    def __init__(self, config, elements=None, rigid=False, step_s=1e-3, p0=None, kinematics=None):
         _exudyn()
         self.config = config
+        self.kinematics = Kinematics(config) if kinematics is None else kinematics
         self.rigid = bool(rigid)
         self.elements = config.fem.elements if elements is None else int(elements)
         self.step_s = float(step_s)
@@ -586,7 +558,7 @@ class ExudynPlant:
         >>> ExudynPlant(default_config(), rigid=True).reset(np.array([0.1, 0.0, -0.7])).round(1)
         array([-14.1, -11.3, -11.3])
         """
-        self.model = _ExudynRobot(self.config, p0_m, self.rigid, self.elements)
+        self.model = _ExudynRobot(self.config, p0_m, self.rigid, self.elements, kinematics=self.kinematics)
         self.model.solve_static()
         self.holding_torque_Nm = self.model.drive_torques(static=True)
         self.model.release_drives()

@@ -404,14 +404,17 @@ class RobotPlant:
     rigid : bool
         Rigid driven links.
     options : RunOptions
+    kinematics : Kinematics, optional
+        The rigid mechanism's kinematics of ``config``'s geometry (a :class:`~flexrobot.runs.Run` passes its
+        own, built once for the plant, the nominal model and the reference); default: built from ``config``.
     """
 
-    def __init__(self, config, p0, rigid: bool = False, options: RunOptions | None = None):
+    def __init__(self, config, p0, rigid: bool = False, options: RunOptions | None = None, kinematics=None):
         self.config = config
         self.options = options or RunOptions()
-        self.kin = Kinematics(config)
+        self.kin = Kinematics(config) if kinematics is None else kinematics
         self.model = RobotModel.from_config(config, rigid=rigid)
-        self.chains = chains_from_config(config)
+        self.chains = self.kin.chains
         self.system = ConstrainedSystem(self.model)
         self._strain_rows = strain_output(self.model) if self.model.n_elastic else None
         self.reset(p0)

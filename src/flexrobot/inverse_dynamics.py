@@ -47,11 +47,15 @@ class RigidModel:
     ----------
     config : RobotConfig
         Its masses are the controller's knowledge (nominal parameters, payload if known).
+    kinematics : Kinematics, optional
+        The rigid mechanism's kinematics of ``config``'s geometry (the nominal robot differs from the true one
+        in its masses only, so a run passes its one :class:`~flexrobot.kinematics.Kinematics`); default: built
+        from ``config``.
     """
 
-    def __init__(self, config):
+    def __init__(self, config, kinematics=None):
         self.config = config
-        self.kin = Kinematics(config)
+        self.kin = Kinematics(config) if kinematics is None else kinematics
         self.model = RobotModel.from_config(config, rigid=True)
         self._p_guess = None
         self._config_key = None

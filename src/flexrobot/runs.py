@@ -194,26 +194,27 @@ class Scenario:
         )
 
 
-def _make_flexrobot_plant(config, p0_m, step_s):
+def _make_flexrobot_plant(config, p0_m, step_s, kinematics=None):
     from .dynamics import RobotPlant, RunOptions
 
-    return RobotPlant(config, p0_m, options=RunOptions(step_s=step_s))
+    return RobotPlant(config, p0_m, options=RunOptions(step_s=step_s), kinematics=kinematics)
 
 
-def _make_rigid_plant(config, p0_m, step_s):
+def _make_rigid_plant(config, p0_m, step_s, kinematics=None):
     from .dynamics import RobotPlant, RunOptions
 
-    return RobotPlant(config, p0_m, rigid=True, options=RunOptions(step_s=step_s))
+    return RobotPlant(config, p0_m, rigid=True, options=RunOptions(step_s=step_s), kinematics=kinematics)
 
 
-def _make_exudyn_plant(config, p0_m, step_s):
+def _make_exudyn_plant(config, p0_m, step_s, kinematics=None):
     from .engines.exudyn_engine import ExudynPlant
 
-    return ExudynPlant(config, step_s=step_s, p0=p0_m)
+    return ExudynPlant(config, step_s=step_s, p0=p0_m, kinematics=kinematics)
 
 
-#: Engine name -> plant(config, p0_m, step_s): the only list of engines ("flexrobot-rigid": our model with
-#: rigid driven links, the paper's numerical model of Figs. 11-13).
+#: Engine name -> plant(config, p0_m, step_s, kinematics): the only list of engines ("flexrobot-rigid": our
+#: model with rigid driven links, the paper's numerical model of Figs. 11-13). ``kinematics`` is the run's
+#: one :class:`~flexrobot.kinematics.Kinematics` (None: the plant builds its own).
 ENGINES = {"flexrobot": _make_flexrobot_plant, "flexrobot-rigid": _make_rigid_plant, "exudyn": _make_exudyn_plant}
 
 
@@ -529,13 +530,15 @@ class Run:
         self.config = spec.robot()
         self.scenario = spec.plant_scenario()
         self.period_s = control_period(spec.control_rate_hz, spec.step_s)
+        # one Kinematics for the reference, the nominal model and the plant: the nominal robot differs from the
+        # true one in masses, payload and friction only (Scenario), never in geometry
         self.kinematics = Kinematics(self.config)
         self.trajectory = trajectory_from(spec.trajectory)
         self.kinematics.check_trajectory(self.trajectory, spec.t_end_s, self.period_s)
         self.reference = Reference(self.kinematics, self.trajectory)
-        self.nominal = RigidModel(self.scenario.nominal_config(self.config))
+        self.nominal = RigidModel(self.scenario.nominal_config(self.config), self.kinematics)
         self.plant = ENGINES[spec.engine](self.scenario.plant_config(self.config), self.trajectory.position(0.0),
-                                          spec.step_s)
+                                          spec.step_s, self.kinematics)
         if not isinstance(spec.controller, str):  # a user's controller
             self.controller = spec.controller(self)
             return

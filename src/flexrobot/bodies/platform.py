@@ -158,8 +158,8 @@ class PlatformModel:
     Examples
     --------
     >>> p = PlatformModel(2.0, np.diag([0.1, 0.1, 0.2]))
-    >>> bool(np.allclose(p.mass_matrix(np.zeros(3)), np.diag([2.0, 2.0, 2.0, 0.1, 0.1, 0.2])))
-    True
+    >>> p.mass_kg, p.inertia_kg_m2.diagonal()
+    (2.0, array([0.1, 0.1, 0.2]))
     """
 
     mass_kg: float
@@ -182,50 +182,3 @@ class PlatformModel:
         """
         return cls(mass_kg=config.platform.mass_kg + config.payload_mass_kg,
                    inertia_kg_m2=np.array(config.platform.inertia_kg_m2, dtype=float))
-
-    def _dynamics(self, alpha, alpha_dot, gravity):
-        mass, force = np.empty((6, 6)), np.empty(6)
-        platform_dynamics_into(float(self.mass_kg), np.ascontiguousarray(self.inertia_kg_m2, dtype=np.float64),
-                               _vector3(gravity), _vector3(alpha), _vector3(alpha_dot), mass, force, 0)
-        return mass, force
-
-    def mass_matrix(self, alpha: np.ndarray) -> np.ndarray:
-        """6x6 mass matrix in (P, alpha): diag(m I, G^T J G).
-
-        Parameters
-        ----------
-        alpha : array_like (3,)
-            Cardan angles (rad).
-
-        Examples
-        --------
-        >>> p = PlatformModel(2.0, np.diag([0.1, 0.1, 0.2]))
-        >>> m = p.mass_matrix([0.0, 0.3, 0.0])   # b = 0.3 rad tilts the rate axes: G^T J G
-        >>> g = cardan_rate_matrix([0.0, 0.3, 0.0])
-        >>> bool(np.allclose(m[3:, 3:], g.T @ p.inertia_kg_m2 @ g))
-        True
-        """
-        return self._dynamics(alpha, np.zeros(3), np.zeros(3))[0]
-
-    def forces(self, alpha, alpha_dot, gravity) -> np.ndarray:
-        """Gravity and quadratic velocity forces (6,) in (P, alpha).
-
-        m g, then -G^T (J G_dot alpha_dot + omega_bar x J omega_bar) (Kane's form of Lagrange's Eq. 7).
-
-        Parameters
-        ----------
-        alpha : array_like (3,)
-            Cardan angles (rad).
-        alpha_dot : array_like (3,)
-            Their rates (rad/s).
-        gravity : array_like (3,)
-            Gravity acceleration (m/s^2).
-
-        Examples
-        --------
-        >>> p = PlatformModel(2.0, np.diag([0.1, 0.1, 0.2]))
-        >>> f = p.forces(np.zeros(3), np.zeros(3), [0.0, 0.0, -9.81])   # at rest: the weight only (N)
-        >>> bool(np.allclose(f, [0.0, 0.0, -19.62, 0.0, 0.0, 0.0]))
-        True
-        """
-        return self._dynamics(alpha, alpha_dot, gravity)[1]

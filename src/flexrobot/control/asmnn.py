@@ -155,8 +155,8 @@ class ASMNN(SlidingModeController):
         Base width b of the Gaussian units (the paper's 2).
     centers : array (n_hidden, 5), optional
         Unit centres, in normalised inputs (default: :func:`asmnn_centers`).
-    trajectory_input : {"drive", "task"}
-        Trajectory part of the input, see :data:`TRAJECTORY_INPUTS`.
+    trajectory_input : {"position", "task", "drive"}
+        Trajectory part of the input (default the desired platform position), see :data:`TRAJECTORY_INPUTS`.
     input_scale : float or array (5,), optional
         x_n = (x - input_offset) / input_scale before the units. Default :data:`INPUT_NORMALISATION`;
         1 with ``input_offset=0`` is the paper's raw SI input.

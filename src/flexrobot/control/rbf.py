@@ -6,9 +6,10 @@
     dw      = -eta dE/dw = -eta mean((f_hat - f) h)                  (Eq. 25)
     w(t)    = w(t-1) + dw + alpha (w(t-1) - w(t-2))                  (Eq. 25, momentum)
 
-The network is linear in its weights; the centres and widths are fixed (chosen, not trained). The default
-centres put unit k at c_k = a_k (1, ..., 1) with a_k evenly spaced in [-1, 1], the usual choice for
-inputs of order one. In the controller the network is 5-n-1 per drive with the input x_i = [e_i, e_dot_i,
+The network is linear in its weights; the centres and widths are fixed (chosen, not trained). A network's
+default centres put unit k at c_k = a_k (1, ..., 1) with a_k evenly spaced in [-1, 1], the usual choice for
+inputs of order one (the controller's network has its own, :func:`flexrobot.control.asmnn.asmnn_centers`, on
+inputs that the controller normalises first). In the controller the network is 5-n-1 per drive with the input x_i = [e_i, e_dot_i,
 three trajectory inputs]: by default the desired platform position (P_d,x, P_d,y, P_d,z); the paper's
 (P_d,i, P_d_dot,i, P_d_ddot,i) of Section 5.3 (:func:`asmnn_input`) is one of the ASMNN's choices
 (:data:`flexrobot.control.asmnn.TRAJECTORY_INPUTS`).
@@ -214,12 +215,10 @@ class RBFNetwork:
         Default :func:`default_centers`.
     weights : array (n_hidden,), optional
         Default zeros.
-    input_scale : float or array (n_inputs,)
-        Inputs are divided by this before the units (1: the paper's raw inputs).
     """
 
     def __init__(self, n_inputs: int = N_INPUTS, n_hidden: int = 5, width: float = PAPER_WIDTH, centers=None,
-                 weights=None, input_scale=1.0):
+                 weights=None):
         self.n_hidden = check_hidden_units(n_hidden)
         if not (np.isfinite(width) and width > 0.0):
             raise FlexrobotError(f"RBF base width {width!r}: must be > 0")
@@ -228,11 +227,10 @@ class RBFNetwork:
             raise FlexrobotError(f"RBF centres: expected shape {(self.n_hidden, n_inputs)}, got {self.centers.shape}")
         self.widths = np.full(self.n_hidden, float(width))
         self.weights = np.zeros(self.n_hidden) if weights is None else np.array(weights, dtype=float).reshape(self.n_hidden)
-        self.input_scale = np.asarray(input_scale, dtype=float)
 
     def hidden(self, x) -> np.ndarray:
         """h(x) (..., n_hidden) (Eq. 19)."""
-        return gaussian_units(np.asarray(x, dtype=float) / self.input_scale, self.centers, self.widths)
+        return gaussian_units(x, self.centers, self.widths)
 
     def predict(self, x):
         """f_hat(x) = W^T h(x) (Eq. 21)."""

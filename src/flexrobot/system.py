@@ -437,12 +437,31 @@ def axial_forces_moved(now, record, tol):
 class RobotData:
     """Preallocated outputs of :meth:`RobotModel.evaluate` (the mutable half of the Model/Data split).
 
+    Parameters
+    ----------
+    n : int
+        Number of coordinates.
+    n_closure : int
+        Closure constraint rows (12 for the robot), filled by the kernel.
+    extra_rows : int
+        Further constraint rows after them, left to the caller (e.g. the rows of prescribed drives, set once).
+
     Attributes
     ----------
-    mass : (n, n) M(q);  force : (n,) F(q, q_dot) + B tau;  phi : (12 + extra_rows,) closure residual;
-    phi_q : (12 + extra_rows, n) its Jacobian;  gravity_potential_J : the links' gravitational potential
-    (platform excluded). The closure fills the first 12 rows of phi and phi_q; ``extra_rows`` are left to
-    the caller (e.g. the rows of prescribed drives, set once).
+    mass : ndarray (n, n)
+        M(q).
+    force : ndarray (n,)
+        F(q, q_dot) + B tau.
+    phi : ndarray (n_closure + extra_rows,)
+        Closure residual.
+    phi_q : ndarray (n_closure + extra_rows, n)
+        Its Jacobian.
+
+    Examples
+    --------
+    >>> data = RobotData(87, 12, extra_rows=3)
+    >>> data.mass.shape, data.phi_q.shape
+    ((87, 87), (15, 87))
     """
 
     def __init__(self, n: int, n_closure: int, extra_rows: int = 0):
@@ -454,6 +473,13 @@ class RobotData:
 
     @property
     def gravity_potential_J(self) -> float:
+        """The links' gravitational potential (J, platform excluded) of the last evaluation.
+
+        Examples
+        --------
+        >>> RobotData(87, 12).gravity_potential_J   # nothing evaluated yet
+        0.0
+        """
         return float(self.scalars[0])
 
 
@@ -463,13 +489,35 @@ def _as_vector(x) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class RobotModel:
-    """Constant description of the robot's equations (built once from a configuration).
+    """Constant description of the robot's equations (built once from a configuration: :meth:`from_config`).
 
-    Parameters
+    Attributes
     ----------
     config : RobotConfig
+        The robot it was built from.
     rigid : bool
         Rigid driven links (no elastic coordinates).
+    link : FlexibleLinkModel
+        The driven link (beam elements or modes; a rigid rod's model if ``rigid``).
+    driving, intermediate : RodModel
+        The rigid driving and intermediate links.
+    platform : PlatformModel
+        The platform with its payload.
+    gravity : ndarray (3,)
+        Gravity acceleration (m/s^2).
+    radial, tangential : ndarray (3, 3)
+        Per chain the unit vectors u_i and t_i of its base frame.
+    base : ndarray (3, 3)
+        Per chain the base joint A_i (m).
+    attach : ndarray (3, 3)
+        Per chain the platform attachment r_p u_i in platform coordinates (m).
+
+    Examples
+    --------
+    >>> from flexrobot.config import default_config
+    >>> model = RobotModel.from_config(default_config())
+    >>> model.n_coordinates, model.n_closure, model.rigid   # 3 chains x (3 joints + 24 elastic) + 6
+    (87, 12, False)
     """
 
     config: object
@@ -502,6 +550,21 @@ class RobotModel:
 
     @classmethod
     def from_config(cls, config, rigid: bool = False) -> "RobotModel":
+        """The model of a robot configuration.
+
+        Parameters
+        ----------
+        config : RobotConfig
+            The robot (geometry, masses, driven-link FE mesh, friction, payload).
+        rigid : bool
+            Rigid driven links (no elastic coordinates).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> RobotModel.from_config(default_config(), rigid=True).n_coordinates   # 3 chains x 3 joints + 6
+        15
+        """
         chains = chains_from_config(config)
         link = rigid_driven_link(config) if rigid else FlexibleLinkModel.from_config(config)
         return cls(
@@ -568,59 +631,184 @@ class RobotModel:
     # -- sizes and indices ------------------------------------------------------------------------
     @property
     def n_elastic(self) -> int:
-        """Elastic coordinates per chain."""
+        """Elastic coordinates per chain.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> model.n_elastic   # 4 beam elements, 6 DOFs per node, the clamped root removed
+        24
+        """
         return self._sizes[0]
 
     @property
     def n_chain(self) -> int:
+        """Coordinates per chain: theta_1, theta_2, theta_3 and the elastic ones.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> model.n_chain
+        27
+        """
         return self._sizes[1]
 
     @property
     def n_coordinates(self) -> int:
+        """Number n of coordinates q: three chains, the platform centre and its Cardan angles.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> model.n_coordinates == 3 * model.n_chain + 6
+        True
+        """
         return self._sizes[2]
 
     @property
     def n_closure(self) -> int:
+        """Closure constraints: per chain the tip-to-platform gap (3) and the Hooke condition (1).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> model.n_closure
+        12
+        """
         return 3 * CLOSURE_PER_CHAIN
 
     @property
     def drive_indices(self) -> np.ndarray:
-        """Index of theta_i1 in q for each chain."""
+        """Index of theta_i1 in q for each chain.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> model.drive_indices
+        array([ 0, 27, 54])
+        """
         return self._drive_index.copy()
 
     @property
     def platform_slice(self) -> slice:
+        """Where the platform centre P (m) is in q.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> model.platform_slice
+        slice(81, 84, None)
+        """
         return slice(3 * self.n_chain, 3 * self.n_chain + 3)
 
     @property
     def rotation_slice(self) -> slice:
+        """Where the platform's Cardan angles alpha (rad) are in q.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> model.rotation_slice
+        slice(84, 87, None)
+        """
         return slice(3 * self.n_chain + 3, 3 * self.n_chain + 6)
 
     @property
     def kernel_data(self) -> tuple:
-        """The constant arrays of :func:`_evaluate_kernel` (its first 12 arguments, then a zero tau), in its order."""
+        """The constant arrays of :func:`_evaluate_kernel` (its first 12 arguments, then a zero tau), in its order.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> len(model.kernel_data)
+        13
+        """
         return self._kernel_data
 
     @property
     def block_bounds(self) -> np.ndarray:
         """[number of blocks, first index of each block..., n]: the diagonal blocks of M, K_t and C_t (one
-        per chain, then the platform's six coordinates)."""
+        per chain, then the platform's six coordinates).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> model.block_bounds
+        array([ 4,  0, 27, 54, 81, 87])
+        """
         nc, n = self.n_chain, self.n_coordinates
         return np.array([4, 0, nc, 2 * nc, 3 * nc, n], dtype=np.int64)
 
     def elastic_slices(self):
+        """Where each chain's elastic coordinates eta are in q.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> model.elastic_slices()[0]
+        slice(3, 27, None)
+        """
         return [slice(i * self.n_chain + 3, (i + 1) * self.n_chain) for i in range(3)]
 
     # -- evaluation -------------------------------------------------------------------------------
     def workspace(self, extra_rows: int = 0) -> RobotData:
-        """New preallocated buffers for :meth:`evaluate` (allocate once, reuse every step); ``extra_rows``:
-        further constraint rows after the closure's 12, which :meth:`evaluate` leaves untouched."""
+        """New preallocated buffers for :meth:`evaluate` (allocate once, reuse every step).
+
+        Parameters
+        ----------
+        extra_rows : int
+            Further constraint rows after the closure's 12, which :meth:`evaluate` leaves untouched.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> model.workspace(extra_rows=3).phi.shape
+        (15,)
+        """
         return RobotData(self.n_coordinates, self.n_closure, extra_rows)
 
     def evaluate(self, q, v=None, tau=None, out: RobotData | None = None, dynamics: bool = True,
                  constraints: bool = True) -> RobotData:
-        """M, F (if ``dynamics``; F includes the drive torques ``tau``, N m, None = 0) and Phi, Phi_q (if
-        ``constraints``) in one pass, written into ``out`` (a :meth:`workspace`, new if None), returned."""
+        """M, F and Phi, Phi_q in one pass of the compiled kernel, written into ``out`` and returned.
+
+        Parameters
+        ----------
+        q : array_like (n,)
+            Coordinates.
+        v : array_like (n,), optional
+            Their rates q_dot (None: as ``q``, only meaningful with ``dynamics=False``).
+        tau : array_like (3,), optional
+            Drive torques (N m, about +t_i) included in F; None: 0.
+        out : RobotData, optional
+            A :meth:`workspace` to write into; new if None.
+        dynamics : bool
+            Compute M and F.
+        constraints : bool
+            Compute Phi and Phi_q.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> import numpy as np
+        >>> from flexrobot.kinematics import Kinematics
+        >>> p = np.array([0.1, 0.0, -0.7])
+        >>> q = model.rigid_coordinates(Kinematics(default_config()).inverse(p), p)
+        >>> data = model.evaluate(q, np.zeros(model.n_coordinates))
+        >>> bool(np.abs(data.phi).max() < 1e-12), data.mass.shape   # the rigid IK closes the loops
+        (True, (87, 87))
+        """
         if out is None:
             out = self.workspace()
         self._run_kernel(_as_vector(q), v, tau, dynamics, constraints, out.mass, out.force, out.phi, out.phi_q,
@@ -636,10 +824,26 @@ class RobotModel:
 
     # -- dynamics ---------------------------------------------------------------------------------
     def mass_matrix_and_forces(self, q, v, tau=None):
-        """Mass matrix M(q) (n x n) and force vector F(q, q_dot) + B tau (n,).
+        """Mass matrix M(q) (n x n) and force vector F(q, q_dot) + B tau (n,) (paper Eq. 7).
 
         F holds gravity, quadratic velocity (Coriolis, centrifugal) forces, elastic and Rayleigh damping
-        forces of the links, joint friction and the drive torques ``tau`` (N m, about +t_i; None = 0).
+        forces of the links, joint friction and the drive torques.
+
+        Parameters
+        ----------
+        q, v : array_like (n,)
+            Coordinates and their rates.
+        tau : array_like (3,), optional
+            Drive torques (N m, about +t_i); None: 0.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> import numpy as np
+        >>> mass, force = model.mass_matrix_and_forces(np.zeros(87), np.zeros(87))
+        >>> bool(np.allclose(mass, mass.T)), force.shape
+        (True, (87,))
         """
         n, nk = self.n_coordinates, self.n_closure
         mass, force, phi, phi_q = np.zeros((n, n)), np.zeros(n), np.zeros(nk), np.zeros((nk, n))
@@ -649,8 +853,29 @@ class RobotModel:
         return mass, force
 
     def mass_matrices_and_forces(self, qs, vs, taus=None):
-        """:meth:`mass_matrix_and_forces` for N states at once: qs, vs (N, n), taus (N, 3) or None ->
-        M (N, n, n), F (N, n), one compiled loop over the kernel."""
+        """:meth:`mass_matrix_and_forces` for N states at once, one compiled loop over the kernel.
+
+        Parameters
+        ----------
+        qs, vs : array_like (N, n)
+            Coordinates and their rates.
+        taus : array_like (N, 3), optional
+            Drive torques (N m); None: 0.
+
+        Returns
+        -------
+        masses : ndarray (N, n, n)
+        forces : ndarray (N, n)
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> import numpy as np
+        >>> masses, forces = model.mass_matrices_and_forces(np.zeros((2, 87)), np.zeros((2, 87)))
+        >>> masses.shape, bool(np.allclose(masses[0], model.mass_matrix_and_forces(np.zeros(87), np.zeros(87))[0]))
+        ((2, 87, 87), True)
+        """
         qs = np.ascontiguousarray(qs, dtype=np.float64).reshape(-1, self.n_coordinates)
         vs = np.ascontiguousarray(vs, dtype=np.float64).reshape(qs.shape)
         n_s, n = qs.shape
@@ -661,19 +886,43 @@ class RobotModel:
 
     @property
     def geometric_stiffening(self) -> bool:
-        """Whether the driven links have the geometric (axial-force) stiffening (``fem.geometric_stiffening``)."""
+        """Whether the driven links have the geometric (axial-force) stiffening (``fem.geometric_stiffening``).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> model.geometric_stiffening   # on in the paper's robot (SPEC: fem.geometric_stiffening)
+        True
+        """
         return self.link.geometric is not None
 
     @property
     def axial_force_elements(self) -> int:
-        """Elements with an axial force of their own per driven link (0 without geometric stiffening)."""
+        """Elements with an axial force of their own per driven link (0 without geometric stiffening).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> model.axial_force_elements   # one per beam element
+        4
+        """
         gs = self.link.geometric
         return 0 if gs is None else int(gs.parameters[2])
 
     @property
     def tangent_refresh_tol_N(self) -> float:
         """Change of an element's axial force (N) after which the iteration matrix's geometric stiffness is
-        refreshed: ``TANGENT_REFRESH_FRACTION`` EI / L_e^2 (inf without geometric stiffening)."""
+        refreshed: ``TANGENT_REFRESH_FRACTION`` EI / L_e^2 (inf without geometric stiffening).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> round(model.tangent_refresh_tol_N, 1)
+        65.2
+        """
         gs = self.link.geometric
         if gs is None:
             return float("inf")
@@ -687,6 +936,22 @@ class RobotModel:
         Each chain's elastic block is the link's K plus, with geometric stiffening, its Hessian K_g(eta)
         (:func:`elastic_tangent_stiffness_kernel`, the definition the compiled step loop also uses); the other
         entries of ``out`` are left untouched (zero them, or start from :meth:`tangent_stiffness_damping`).
+
+        Parameters
+        ----------
+        q : array_like (n,)
+            Coordinates.
+        out : ndarray (n, n)
+            Where to write it.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> import numpy as np
+        >>> k = model.tangent_stiffness_into(np.zeros(87), np.zeros((87, 87)))
+        >>> bool(np.allclose(k[3:27, 3:27], model.link.stiffness))   # at q = 0: the link's K
+        True
         """
         kd = self._kernel_data
         elastic_tangent_stiffness_kernel(kd[7], kd[8], kd[9], kd[10], kd[11], _as_vector(q), out)
@@ -700,6 +965,26 @@ class RobotModel:
         returned) only if one of them has changed since by more than :attr:`tangent_refresh_tol_N`; otherwise
         ``out`` is left as it is (so a factorisation of the unchanged elastic blocks can be reused). No-op
         without stiffening.
+
+        Parameters
+        ----------
+        q : array_like (n,)
+            Coordinates.
+        out : ndarray (n, n)
+            The iteration matrix's stiffness, kept up to date.
+        axial_N : ndarray (3, axial_force_elements)
+            The axial forces (N) at the last refresh, updated when refreshed.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> import numpy as np
+        >>> axial = np.full((3, model.axial_force_elements), np.nan)   # never refreshed
+        >>> model.refresh_tangent_stiffness(np.zeros(87), np.zeros((87, 87)), axial), float(axial.max())
+        (True, 0.0)
+        >>> model.refresh_tangent_stiffness(np.zeros(87), np.zeros((87, 87)), axial)   # nothing moved
+        False
         """
         if not self.geometric_stiffening:
             return False
@@ -721,6 +1006,19 @@ class RobotModel:
         (:func:`tangent_stiffness_damping_kernel`, the one definition the compiled step loop also calls); the
         other configuration-dependent parts (inertia, gravity) are left out (small against M / (beta h^2) at
         the step sizes used).
+
+        Parameters
+        ----------
+        q, v : array_like (n,), optional
+            Coordinates and their rates (None: zeros).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> k, c = model.tangent_stiffness_damping()
+        >>> k.shape, float(c[0, 0])   # the drive's viscous friction (N m s/rad)
+        ((87, 87), 0.0)
         """
         n = self.n_coordinates
         k, c = np.zeros((n, n)), np.zeros((n, n))
@@ -745,16 +1043,61 @@ class RobotModel:
         return phi, phi_q
 
     def constraints(self, q) -> np.ndarray:
-        """Closure residual (12,): per chain the tip-to-platform gap (m, 3) and a4 . a5 (1)."""
+        """Closure residual (12,): per chain the tip-to-platform gap (m, 3) and a4 . a5 (1).
+
+        Parameters
+        ----------
+        q : array_like (n,)
+            Coordinates.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> import numpy as np
+        >>> model.constraints(np.zeros(87)).shape
+        (12,)
+        """
         return self._constraint_data(q)[0].copy()
 
     def constraint_jacobian(self, q) -> np.ndarray:
-        """Phi_q (12 x n) of :meth:`constraints`."""
+        """Phi_q (12 x n) of :meth:`constraints`.
+
+        Parameters
+        ----------
+        q : array_like (n,)
+            Coordinates.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> import numpy as np
+        >>> q, dq = np.zeros(87), 1e-7 * np.ones(87)
+        >>> fd = (model.constraints(q + dq) - model.constraints(q - dq)) / 2.0
+        >>> bool(np.allclose(model.constraint_jacobian(q) @ dq, fd, atol=1e-12))
+        True
+        """
         return self._constraint_data(q)[1].copy()
 
     # -- energy and outputs -----------------------------------------------------------------------
     def energy(self, q, v) -> dict:
-        """Kinetic, gravitational and strain energy (J)."""
+        """Kinetic, gravitational and strain energy (J), and their sum.
+
+        Parameters
+        ----------
+        q, v : array_like (n,)
+            Coordinates and their rates.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> import numpy as np
+        >>> e = model.energy(np.zeros(87), np.zeros(87))
+        >>> sorted(e), e["kinetic_J"], e["strain_J"]   # at rest, undeformed
+        (['gravity_J', 'kinetic_J', 'strain_J', 'total_J'], 0.0, 0.0)
+        """
         data = self.evaluate(q, v, constraints=False)
         q, v = _as_vector(q), _as_vector(v)
         p = q[self.platform_slice]
@@ -765,7 +1108,24 @@ class RobotModel:
                 "total_J": kinetic + potential + strain}
 
     def rigid_coordinates(self, theta: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """q for joint angles ``theta`` (3x3), platform centre ``p``, no elastic deformation, R_P = I."""
+        """q for given joint angles and platform centre, no elastic deformation, R_P = I.
+
+        Parameters
+        ----------
+        theta : array_like (3, 3)
+            Joint angles theta_1, theta_2, theta_3 of each chain (rad), e.g. :meth:`Kinematics.inverse`.
+        p : array_like (3,)
+            Platform centre (m).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> import numpy as np
+        >>> q = model.rigid_coordinates(np.ones((3, 3)), np.array([0.1, 0.0, -0.7]))
+        >>> q[model.platform_slice], q[model.drive_indices]
+        (array([ 0.1,  0. , -0.7]), array([1., 1., 1.]))
+        """
         q = np.zeros(self.n_coordinates)
         for i in range(3):
             q[i * self.n_chain:i * self.n_chain + 3] = theta[i]
@@ -773,7 +1133,21 @@ class RobotModel:
         return q
 
     def tip_deflection(self, q) -> np.ndarray:
-        """Elastic displacement of each driven link's tip in its floating frame (3 chains x 3, m)."""
+        """Elastic displacement of each driven link's tip in its floating frame (3 chains x 3, m).
+
+        Parameters
+        ----------
+        q : array_like (n,)
+            Coordinates.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> import numpy as np
+        >>> model.tip_deflection(np.zeros(87)).shape
+        (3, 3)
+        """
         if not self.n_elastic:
             return np.zeros((3, 3))
         qc = q[: 3 * self.n_chain].reshape(3, self.n_chain)

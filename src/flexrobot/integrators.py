@@ -437,30 +437,88 @@ class _NewtonFailure(Exception):
 
 @dataclass(frozen=True)
 class GeneralizedAlphaParameters:
-    """alpha_m, alpha_f, gamma, beta from the spectral radius at infinity rho_inf (Chung & Hulbert 1993)."""
+    """alpha_m, alpha_f, gamma, beta from the spectral radius at infinity rho_inf (Chung & Hulbert 1993).
+
+    Attributes
+    ----------
+    rho_inf : float
+        Spectral radius at infinite frequency, in [0, 1] (1: no numerical damping).
+
+    Examples
+    --------
+    >>> p = GeneralizedAlphaParameters(1.0)   # no numerical damping: the trapezoidal rule
+    >>> p.gamma, p.beta
+    (0.5, 0.25)
+    """
 
     rho_inf: float = 0.8
 
     @property
     def alpha_m(self) -> float:
+        """alpha_m = (2 rho_inf - 1) / (rho_inf + 1) (Chung & Hulbert's Eq. 25).
+
+        Examples
+        --------
+        >>> round(GeneralizedAlphaParameters(0.8).alpha_m, 4)
+        0.3333
+        """
         return (2.0 * self.rho_inf - 1.0) / (self.rho_inf + 1.0)
 
     @property
     def alpha_f(self) -> float:
+        """alpha_f = rho_inf / (rho_inf + 1) (Chung & Hulbert's Eq. 25).
+
+        Examples
+        --------
+        >>> round(GeneralizedAlphaParameters(0.8).alpha_f, 4)
+        0.4444
+        """
         return self.rho_inf / (self.rho_inf + 1.0)
 
     @property
     def gamma(self) -> float:
+        """gamma = 1/2 + alpha_f - alpha_m: second-order accuracy.
+
+        Examples
+        --------
+        >>> round(GeneralizedAlphaParameters(0.8).gamma, 4)
+        0.6111
+        """
         return 0.5 + self.alpha_f - self.alpha_m
 
     @property
     def beta(self) -> float:
+        """beta = (gamma + 1/2)^2 / 4: unconditional stability with the most high-frequency damping.
+
+        Examples
+        --------
+        >>> round(GeneralizedAlphaParameters(0.8).beta, 4)
+        0.3086
+        """
         return 0.25 * (self.gamma + 0.5) ** 2
 
 
 @dataclass
 class IntegratorState:
-    """q, q_dot, q_ddot, the pseudo-acceleration a and the multipliers at time t."""
+    """q, q_dot, q_ddot, the pseudo-acceleration a and the multipliers at time t.
+
+    Attributes
+    ----------
+    t : float
+        Time (s).
+    q, v, acc : ndarray (n,)
+        Coordinates, their rates and accelerations.
+    a : ndarray (n,)
+        The generalized-alpha pseudo-acceleration (equal to ``acc`` at a consistent start).
+    lam : ndarray (m,)
+        Lagrange multipliers of the constraints.
+
+    Examples
+    --------
+    >>> s = IntegratorState(t=0.0, q=np.zeros(2), v=np.zeros(2), acc=np.zeros(2), a=np.zeros(2), lam=np.zeros(1))
+    >>> s.q.shape, s.lam.shape
+    ((2,), (1,))
+    """
 
     t: float
     q: np.ndarray
@@ -489,6 +547,28 @@ class GeneralizedAlpha:
         Newton tolerance on the scaled correction and the constraint residual.
     max_iter : int
         Newton iterations before the step is declared diverged.
+
+    Examples
+    --------
+    >>> class Pendulum:   # a unit point mass on a 1 m rod: Phi = (|q|^2 - 1) / 2, q = (x, y) in m
+    ...     n = 2
+    ...     tangent_k = tangent_c = np.zeros((2, 2))
+    ...     def residual_parts(self, q, v, t, inputs=None):
+    ...         return np.eye(2), np.array([0.0, -9.81])   # M, F: gravity
+    ...     def constraints(self, q, t):
+    ...         return np.array([0.5 * (q @ q - 1.0)])
+    ...     def constraint_jacobian(self, q, t):
+    ...         return q.reshape(1, 2)
+    >>> g = np.array([0.0, -9.81])
+    >>> state = IntegratorState(t=0.0, q=np.array([1.0, 0.0]), v=np.zeros(2), acc=g, a=g, lam=np.zeros(1))
+    >>> integrator = GeneralizedAlpha(Pendulum(), 1e-3)
+    >>> for _ in range(100):   # 0.1 s of the pendulum released horizontally
+    ...     state = integrator.step(state)
+    >>> round(state.t, 3), round(float(np.hypot(*state.q)), 12)   # s; the rod's length is kept (m)
+    (0.1, 1.0)
+    >>> energy = 0.5 * state.v @ state.v + 9.81 * state.q[1]   # J, 0 at the start
+    >>> bool(abs(energy) < 1e-6)
+    True
     """
 
     def __init__(self, system, step_s: float, rho_inf: float = 0.8, tol: float = 1e-10, max_iter: int = 30):
@@ -514,9 +594,42 @@ class GeneralizedAlpha:
         self._tangent_stiffness = getattr(system, "tangent_stiffness", None)
 
     def step(self, state: IntegratorState, inputs=None) -> IntegratorState:
-        """Advance one step from ``state``; ``inputs`` is passed to the system's force function.
+        """Advance one step h from ``state`` (Newton on M acc + Phi_q^T lambda = F, Phi = 0 at t + h).
 
-        Raises SimulationError (naming the time) if the state becomes non-finite or Newton fails.
+        Parameters
+        ----------
+        state : IntegratorState
+            The state at t (not modified).
+        inputs : object, optional
+            Passed to the system's force function (e.g. drive torques, N m).
+
+        Returns
+        -------
+        IntegratorState
+            The state at t + h.
+
+        Raises
+        ------
+        SimulationError
+            Naming the time, if the state becomes non-finite or Newton fails.
+
+        Examples
+        --------
+        >>> class Pendulum:   # a unit point mass on a 1 m rod: Phi = (|q|^2 - 1) / 2, q = (x, y) in m
+        ...     n = 2
+        ...     tangent_k = tangent_c = np.zeros((2, 2))
+        ...     def residual_parts(self, q, v, t, inputs=None):
+        ...         return np.eye(2), np.array([0.0, -9.81])   # M, F: gravity
+        ...     def constraints(self, q, t):
+        ...         return np.array([0.5 * (q @ q - 1.0)])
+        ...     def constraint_jacobian(self, q, t):
+        ...         return q.reshape(1, 2)
+        >>> g = np.array([0.0, -9.81])
+        >>> state = IntegratorState(t=0.0, q=np.array([1.0, 0.0]), v=np.zeros(2), acc=g, a=g, lam=np.zeros(1))
+        >>> integrator = GeneralizedAlpha(Pendulum(), 1e-3)
+        >>> new = integrator.step(state)
+        >>> new.t, integrator.factorizations, round(float(new.q[1]) * 1e6, 2)   # s; y in um: g h^2 / 2 fallen
+        (0.001, 1, -4.9)
         """
         with np.errstate(over="ignore", invalid="ignore"):  # divergence is detected and reported below
             try:

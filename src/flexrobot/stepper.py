@@ -389,6 +389,14 @@ class Stepper:
         Newton iterations per step before the step is declared failed.
     drive_angles : array (rows, 3) or None
         theta_i1,d (rad) at t_k = k h, k = 0..rows-1, for prescribed drives; None: free drives (torques).
+
+    Examples
+    --------
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.system import RobotModel
+    >>> stepper = Stepper(RobotModel.from_config(default_config()), 1e-3)
+    >>> stepper.n, stepper.m   # coordinates, constraints (the closure; +3 with prescribed drives)
+    (87, 12)
     """
 
     def __init__(self, model, step_s: float, rho_inf: float = 0.8, tol: float = 1e-10, max_iter: int = 30,
@@ -443,21 +451,70 @@ class Stepper:
 
     @property
     def iterations(self) -> int:
-        """Newton iterations so far."""
+        """Newton iterations so far.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.dynamics import RobotPlant
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))   # at rest, static equilibrium
+        >>> stepper, state = plant.stepper, plant.state
+        >>> _ = stepper.advance(state, 3, plant.holding_torques)
+        >>> 3 <= stepper.iterations <= 3 * stepper.max_iter
+        True
+        """
         return int(self._counters[0])
 
     @property
     def factorizations(self) -> int:
-        """Factorisations of the iteration matrix so far."""
+        """Factorisations of the iteration matrix so far (reused across iterations and steps).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.dynamics import RobotPlant
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))   # at rest, static equilibrium
+        >>> stepper, state = plant.stepper, plant.state
+        >>> _ = stepper.advance(state, 3, plant.holding_torques)
+        >>> 1 <= stepper.factorizations <= 3
+        True
+        """
         return int(self._counters[1])
 
     def advance(self, state: IntegratorState, n_steps: int, tau=None, every: int = 0, log=None):
         """``n_steps`` steps from ``state`` (updated in place: its arrays are the stepper's state).
 
-        tau: drive torques (N m), (3,) held or (n_steps, 3) per step, None = 0; every, log: record q and
-        lambda after every ``every``-th step of the grid into ``log = (q rows, lambda rows)`` from row
-        ``self.logged`` on. Raises SimulationError naming the time if a step fails; ``state`` then holds the
-        last converged step.
+        Parameters
+        ----------
+        state : IntegratorState
+            The state, from :meth:`state_arrays`; advanced in place and returned.
+        n_steps : int
+            Steps of h to take.
+        tau : array_like (3,) or (n_steps, 3), optional
+            Drive torques (N m): held over the steps, or one row per step; None: 0.
+        every : int
+            Record q and lambda after every ``every``-th step of the grid t_k = k h (0: no record).
+        log : tuple of ndarray, optional
+            ``(q rows, lambda rows)`` to record into, from row :attr:`logged` on.
+
+        Raises
+        ------
+        SimulationError
+            Naming the time, if a step fails; ``state`` then holds the last converged step.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.dynamics import RobotPlant
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))   # at rest, static equilibrium
+        >>> stepper, state = plant.stepper, plant.state
+        >>> p0 = state.q[plant.model.platform_slice].copy()
+        >>> log = (np.zeros((5, stepper.n)), np.zeros((5, stepper.m)))
+        >>> state = stepper.advance(state, 5, plant.holding_torques, every=1, log=log)
+        >>> round(state.t, 3), stepper.logged   # s; rows recorded
+        (0.005, 5)
+        >>> bool(np.abs(state.q[plant.model.platform_slice] - p0).max() < 1e-6)   # held at rest (m)
+        True
         """
         if tau is None:
             tau_tab = self._held
@@ -497,11 +554,37 @@ class Stepper:
 
     @property
     def logged(self) -> int:
-        """Rows written into the log so far."""
+        """Rows written into the log so far.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.dynamics import RobotPlant
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))   # at rest, static equilibrium
+        >>> stepper, state = plant.stepper, plant.state
+        >>> stepper.logged   # nothing recorded yet
+        0
+        """
         return int(self._counters[3])
 
     def state_arrays(self, state: IntegratorState) -> IntegratorState:
-        """A copy of ``state`` with contiguous float64 arrays of the right sizes (the stepper works on them)."""
+        """A copy of ``state`` with contiguous float64 arrays of the right sizes (the stepper works on them).
+
+        Parameters
+        ----------
+        state : IntegratorState
+            Any state of the model (e.g. :func:`flexrobot.dynamics.consistent_state`'s).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.dynamics import RobotPlant
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))   # at rest, static equilibrium
+        >>> stepper, state = plant.stepper, plant.state
+        >>> copy = stepper.state_arrays(state)
+        >>> copy.q is state.q, copy.q.dtype
+        (False, dtype('float64'))
+        """
         f = lambda x: np.array(x, dtype=np.float64)  # noqa: E731
         return IntegratorState(t=float(state.t), q=f(state.q), v=f(state.v), acc=f(state.acc), a=f(state.a),
                                lam=f(state.lam))

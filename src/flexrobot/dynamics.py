@@ -32,8 +32,23 @@ class ConstrainedSystem:
     Parameters
     ----------
     model : RobotModel
+        The robot's equations.
     drive : callable or None
-        ``drive(t) -> (theta1, theta1_dot, theta1_ddot)`` (3 each) for prescribed drives; None = free drives.
+        ``drive(t) -> (theta1, theta1_dot, theta1_ddot)`` (rad, rad/s, rad/s^2; 3 each) for prescribed drives,
+        e.g. a :class:`DriveTable`; None = free drives (the torques enter F).
+
+    Examples
+    --------
+        >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.kinematics import Kinematics
+    >>> model = RobotModel.from_config(default_config())
+    >>> p0 = np.array([0.1, 0.0, -0.7])
+    >>> theta = Kinematics(default_config()).inverse(p0)
+    >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+    >>> q0 = model.rigid_coordinates(theta, p0)
+    >>> held.n, held.n_constraints   # the closure's 12 rows and the three drives'
+    (87, 15)
     """
 
     def __init__(self, model: RobotModel, drive=None):
@@ -52,7 +67,28 @@ class ConstrainedSystem:
     def tangent_stiffness(self, q, t=None):
         """K_t(q) for the Newton iteration matrix, refreshed when the links' axial forces have changed
         (:meth:`RobotModel.refresh_tangent_stiffness`; a buffer that later calls overwrite). Without geometric
-        stiffening it is the constant ``tangent_k``."""
+        stiffening it is the constant ``tangent_k``.
+
+        Parameters
+        ----------
+        q : array_like (n,)
+            Coordinates.
+        t : float, optional
+            Time (s); unused (the stiffness does not depend on it).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> model = RobotModel.from_config(default_config())
+        >>> p0 = np.array([0.1, 0.0, -0.7])
+        >>> theta = Kinematics(default_config()).inverse(p0)
+        >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+        >>> q0 = model.rigid_coordinates(theta, p0)
+        >>> held.tangent_stiffness(q0).shape
+        (87, 87)
+        """
         if not self.model.geometric_stiffening:
             return self.tangent_k
         self.model.refresh_tangent_stiffness(q, self._tangent_k_q, self._tangent_axial_N)
@@ -60,39 +96,190 @@ class ConstrainedSystem:
 
     @property
     def n_constraints(self) -> int:
+        """Constraint rows: the closure's, plus three with prescribed drives.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> model = RobotModel.from_config(default_config())
+        >>> p0 = np.array([0.1, 0.0, -0.7])
+        >>> theta = Kinematics(default_config()).inverse(p0)
+        >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+        >>> q0 = model.rigid_coordinates(theta, p0)
+        >>> held.n_constraints, ConstrainedSystem(model).n_constraints
+        (15, 12)
+        """
         return self.model.n_closure + (3 if self.drive is not None else 0)
 
     def evaluate(self, q, v, t, tau=None):
-        """M, F, Phi, Phi_q in one pass (preallocated buffers, overwritten by the next call)."""
+        """M, F, Phi, Phi_q in one pass (preallocated buffers, overwritten by the next call).
+
+        Parameters
+        ----------
+        q, v : array_like (n,)
+            Coordinates and their rates.
+        t : float
+            Time (s), for the prescribed drives.
+        tau : array_like (3,), optional
+            Drive torques (N m) in F; None: 0.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> model = RobotModel.from_config(default_config())
+        >>> p0 = np.array([0.1, 0.0, -0.7])
+        >>> theta = Kinematics(default_config()).inverse(p0)
+        >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+        >>> q0 = model.rigid_coordinates(theta, p0)
+        >>> mass, force, phi, phi_q = held.evaluate(q0, np.zeros(87), 0.0)
+        >>> phi.shape, bool(np.abs(phi).max() < 1e-12)   # the rigid IK meets the closure and the drives
+        ((15,), True)
+        """
         data = self.model.evaluate(q, v, tau, self._data)
         if self.drive is not None:
             data.phi[self.model.n_closure:] = q[self.model.drive_indices] - self.drive(t)[0]
         return data.mass, data.force, data.phi, data.phi_q
 
     def residual_parts(self, q, v, t, tau=None):
+        """M(q) and F(q, q_dot) + B tau (:meth:`RobotModel.mass_matrix_and_forces`).
+
+        Parameters
+        ----------
+        q, v : array_like (n,)
+            Coordinates and their rates.
+        t : float
+            Time (s); unused (the forces do not depend on it).
+        tau : array_like (3,), optional
+            Drive torques (N m); None: 0.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> model = RobotModel.from_config(default_config())
+        >>> p0 = np.array([0.1, 0.0, -0.7])
+        >>> theta = Kinematics(default_config()).inverse(p0)
+        >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+        >>> q0 = model.rigid_coordinates(theta, p0)
+        >>> mass, force = held.residual_parts(q0, np.zeros(87), 0.0)
+        >>> mass.shape, force.shape
+        ((87, 87), (87,))
+        """
         return self.model.mass_matrix_and_forces(q, v, tau)
 
     def constraints(self, q, t):
+        """Phi(q, t): the closure and, with prescribed drives, theta_i1 - theta_i1,d(t) (rad).
+
+        Parameters
+        ----------
+        q : array_like (n,)
+            Coordinates.
+        t : float
+            Time (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> model = RobotModel.from_config(default_config())
+        >>> p0 = np.array([0.1, 0.0, -0.7])
+        >>> theta = Kinematics(default_config()).inverse(p0)
+        >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+        >>> q0 = model.rigid_coordinates(theta, p0)
+        >>> held.constraints(q0, 0.0).shape
+        (15,)
+        """
         phi = self.model.constraints(q)
         if self.drive is None:
             return phi
         return np.concatenate((phi, q[self.model.drive_indices] - self.drive(t)[0]))
 
     def constraint_jacobian(self, q, t):
+        """Phi_q (n_constraints x n): the closure's Jacobian and the drives' unit rows.
+
+        Parameters
+        ----------
+        q : array_like (n,)
+            Coordinates.
+        t : float
+            Time (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> model = RobotModel.from_config(default_config())
+        >>> p0 = np.array([0.1, 0.0, -0.7])
+        >>> theta = Kinematics(default_config()).inverse(p0)
+        >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+        >>> q0 = model.rigid_coordinates(theta, p0)
+        >>> jac = held.constraint_jacobian(q0, 0.0)
+        >>> jac.shape, jac[12:, model.drive_indices].tolist()
+        ((15, 87), [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+        """
         jac = self.model.constraint_jacobian(q)
         if self.drive is None:
             return jac
         return np.vstack((jac, self._drive_rows))
 
     def constraint_time_derivative(self, t):
-        """Phi_t (for the velocity constraint Phi_q q_dot + Phi_t = 0)."""
+        """Phi_t (for the velocity constraint Phi_q q_dot + Phi_t = 0): minus the drives' rates (rad/s).
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> model = RobotModel.from_config(default_config())
+        >>> p0 = np.array([0.1, 0.0, -0.7])
+        >>> theta = Kinematics(default_config()).inverse(p0)
+        >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+        >>> q0 = model.rigid_coordinates(theta, p0)
+        >>> held.constraint_time_derivative(0.0)[-3:]   # held drives: at rest
+        array([-0., -0., -0.])
+        """
         out = np.zeros(self.n_constraints)
         if self.drive is not None:
             out[-3:] = -self.drive(t)[1]
         return out
 
     def constraint_acceleration_rhs(self, q, v, t, eps: float = 1e-6):
-        """gamma with Phi_q q_ddot = gamma: -(Phi_q q_dot)_q q_dot - Phi_tt (central difference along q_dot)."""
+        """gamma with Phi_q q_ddot = gamma: -(Phi_q q_dot)_q q_dot - Phi_tt (central difference along q_dot).
+
+        Parameters
+        ----------
+        q, v : array_like (n,)
+            Coordinates and their rates.
+        t : float
+            Time (s).
+        eps : float
+            Length of the central-difference step along q_dot (in q's units).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> model = RobotModel.from_config(default_config())
+        >>> p0 = np.array([0.1, 0.0, -0.7])
+        >>> theta = Kinematics(default_config()).inverse(p0)
+        >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+        >>> q0 = model.rigid_coordinates(theta, p0)
+        >>> float(np.abs(held.constraint_acceleration_rhs(q0, np.zeros(87), 0.0)).max())   # at rest
+        0.0
+        """
         speed = np.linalg.norm(v)
         out = np.zeros(self.n_constraints)
         if speed > 0.0:
@@ -105,7 +292,26 @@ class ConstrainedSystem:
         return out
 
     def drive_torques(self, lam) -> np.ndarray:
-        """Drive torques (N m) from the multipliers of the prescribed drives."""
+        """Drive torques (N m) from the multipliers of the prescribed drives: tau_i = -lambda_i.
+
+        Parameters
+        ----------
+        lam : array_like (..., n_constraints)
+            Multipliers (the last three: the drives').
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> model = RobotModel.from_config(default_config())
+        >>> p0 = np.array([0.1, 0.0, -0.7])
+        >>> theta = Kinematics(default_config()).inverse(p0)
+        >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+        >>> q0 = model.rigid_coordinates(theta, p0)
+        >>> held.drive_torques(np.arange(15.0))
+        array([-12., -13., -14.])
+        """
         return -lam[-3:]
 
 
@@ -113,8 +319,42 @@ def static_equilibrium(system: ConstrainedSystem, q0, t0: float = 0.0, tol: floa
     """Static equilibrium near ``q0`` with the drives held: F(q, 0) = Phi_q^T lambda, Phi(q, t0) = 0.
 
     Newton iteration with the constant matrix [K_t, Phi_q^T; Phi_q, 0] (K_t: the links' elastic stiffness;
-    the small geometric and gravity stiffness is left out, so convergence is linear and fast). Returns
-    (q, lambda); the drive torques that hold the robot are ``system.drive_torques(lambda)``.
+    the small geometric and gravity stiffness is left out, so convergence is linear and fast).
+
+    Parameters
+    ----------
+    system : ConstrainedSystem
+        With its drives held (prescribed).
+    q0 : array_like (n,)
+        Start (e.g. the rigid IK's coordinates).
+    t0 : float
+        Time (s) of the drives' angles.
+    tol : float
+        Convergence: the largest change of q in a step (m, rad).
+    max_iter : int
+        Newton steps before a SimulationError.
+
+    Returns
+    -------
+    q : ndarray (n,)
+    lam : ndarray (n_constraints,)
+        The drive torques that hold the robot are ``system.drive_torques(lam)``.
+
+    Examples
+    --------
+        >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.kinematics import Kinematics
+    >>> model = RobotModel.from_config(default_config())
+    >>> p0 = np.array([0.1, 0.0, -0.7])
+    >>> theta = Kinematics(default_config()).inverse(p0)
+    >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+    >>> q0 = model.rigid_coordinates(theta, p0)
+    >>> q, lam = static_equilibrium(held, q0)
+    >>> held.drive_torques(lam).round(1)   # N m
+    array([-14.1, -11.3, -11.3])
+    >>> round(float(np.abs(model.tip_deflection(q)).max()) * 1e3, 2)   # the links' sag (mm)
+    0.12
     """
     if system.drive is None:
         raise ValueError("static_equilibrium needs a system whose drives are held (prescribed drives)")
@@ -140,6 +380,31 @@ def static_equilibrium(system: ConstrainedSystem, q0, t0: float = 0.0, tol: floa
 class DriveTable:
     """Drive angles, rates and accelerations (rad, rad/s, rad/s^2) from the rigid IK of a trajectory,
     tabulated on the time grid t_k = k h (checks the trajectory against the workspace first).
+
+    The one table of prescribed drives: our prescribed-drive runs and the Exudyn engine's read it. Called at
+    a time off the grid it evaluates the IK there.
+
+    Parameters
+    ----------
+    kinematics : Kinematics
+        The rigid mechanism.
+    trajectory : Trajectory
+        The desired platform centre P_d(t).
+    step_s : float
+        Grid step h (s).
+    t_end_s : float
+        End of the table (s).
+
+    Examples
+    --------
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import smooth_circle
+    >>> drives = DriveTable(Kinematics(default_config()), smooth_circle(), 1e-3, 0.01)
+    >>> drives.table.shape   # t_k x (angle, rate, acceleration) x drive
+    (11, 3, 3)
+    >>> bool((drives(0.0)[1] == 0.0).all())   # the smooth circle starts at rest (rad/s)
+    True
     """
 
     def __init__(self, kinematics: Kinematics, trajectory, step_s: float, t_end_s: float):
@@ -162,7 +427,43 @@ class DriveTable:
 
 
 def consistent_state(system: ConstrainedSystem, q, v_guess, t, tau=None):
-    """Project ``v_guess`` onto the velocity constraints (mass metric) and solve for q_ddot and lambda."""
+    """Project ``v_guess`` onto the velocity constraints (mass metric) and solve for q_ddot and lambda.
+
+    Both are solves with the KKT matrix [M, Phi_q^T; Phi_q, 0] (:func:`flexrobot.integrators.kkt_matrix`).
+
+    Parameters
+    ----------
+    system : ConstrainedSystem
+        The system.
+    q : array_like (n,)
+        Coordinates (meeting the constraints).
+    v_guess : array_like (n,)
+        Velocity to project.
+    t : float
+        Time (s).
+    tau : array_like (3,), optional
+        Drive torques (N m); None: 0.
+
+    Returns
+    -------
+    v, acc : ndarray (n,)
+    lam : ndarray (n_constraints,)
+
+    Examples
+    --------
+        >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.kinematics import Kinematics
+    >>> model = RobotModel.from_config(default_config())
+    >>> p0 = np.array([0.1, 0.0, -0.7])
+    >>> theta = Kinematics(default_config()).inverse(p0)
+    >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+    >>> q0 = model.rigid_coordinates(theta, p0)
+    >>> q, _ = static_equilibrium(held, q0)
+    >>> v, acc, lam = consistent_state(held, q, np.ones(87), 0.0)
+    >>> bool(np.abs(held.constraint_jacobian(q, 0.0) @ v).max() < 1e-9)   # Phi_q v = 0
+    True
+    """
     mass, force = system.residual_parts(q, v_guess, t, tau)
     phi_q = system.constraint_jacobian(q, t)
     n = system.n
@@ -181,6 +482,26 @@ class RunOptions:
 
     Every step's Newton iteration meets the closure to 10 x ``newton_tol`` (m, rad) or the run stops with a
     SimulationError, so the constraint error cannot grow unnoticed.
+
+    Attributes
+    ----------
+    step_s : float
+        Time step h (s).
+    rho_inf : float
+        Spectral radius at infinity of the generalized-alpha method, in [0, 1].
+    output_every : int
+        Record every this many steps.
+    progress : bool
+        A progress bar over the steps.
+    newton_tol : float
+        Newton tolerance (m, rad).
+    newton_max_iter : int
+        Newton iterations per step before the step fails.
+
+    Examples
+    --------
+    >>> RunOptions(step_s=5e-4).rho_inf
+    0.8
     """
 
     step_s: float = 1e-3
@@ -205,10 +526,24 @@ class PrescribedDriveRun:
     Parameters
     ----------
     config : RobotConfig
+        The robot.
     trajectory : Trajectory
+        The desired platform centre P_d(t).
+    t_end_s : float
+        End time (s).
     rigid : bool
         Rigid driven links.
     options : RunOptions
+        Numerical settings (default :class:`RunOptions`).
+
+    Examples
+    --------
+        >>> from flexrobot.config import default_config
+    >>> from flexrobot.trajectories import smooth_circle
+    >>> run = PrescribedDriveRun(default_config(), smooth_circle(), 0.005)
+    >>> res = run.run()
+    >>> res.t_s, res.tau_Nm[0].round(1)   # s; N m, holding the robot at the circle's start
+    (array([0.   , 0.001, 0.002, 0.003, 0.004, 0.005]), array([-14.1, -11.3, -11.3]))
     """
 
     def __init__(self, config, trajectory, t_end_s: float, rigid: bool = False, options: RunOptions | None = None):
@@ -222,7 +557,22 @@ class PrescribedDriveRun:
         self.system = ConstrainedSystem(self.model, self.drive)
 
     def initial_state(self, t0: float = 0.0) -> IntegratorState:
-        """Static equilibrium at the trajectory's first point (with its elastic sag), velocity projected."""
+        """Static equilibrium at the trajectory's point at ``t0`` (with its elastic sag), velocity projected.
+
+        Parameters
+        ----------
+        t0 : float
+            Time (s) on the trajectory.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.trajectories import smooth_circle
+        >>> run = PrescribedDriveRun(default_config(), smooth_circle(), 0.005)
+        >>> state = run.initial_state()
+        >>> state.t, run.system.drive_torques(state.lam).round(1)   # s; N m
+        (0.0, array([-14.1, -11.3, -11.3]))
+        """
         q, v = _rigid_state(self.kin, self.model, self.trajectory, t0)
         q, _ = static_equilibrium(self.system, q, t0)
         v, acc, lam = consistent_state(self.system, q, v, t0)
@@ -235,6 +585,15 @@ class PrescribedDriveRun:
         ``CHECK_EVERY`` steps per call; after each call the state is checked against the envelope (:meth:`Envelope.check_model`) and a
         pending SIGINT / SIGTERM stops the run (status "interrupted"). q and lambda are logged by the compiled
         loop and the outputs (torques, constraint error, tip deflections) derived from them after the run.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.trajectories import smooth_circle
+        >>> run = PrescribedDriveRun(default_config(), smooth_circle(), 0.005)
+        >>> res = run.run()
+        >>> res.info["status"], bool(res.extra["constraint_error_m"].max() < 1e-9)
+        ('ok', True)
         """
         opts = self.options
         wall0 = time.perf_counter()
@@ -312,7 +671,27 @@ def elastic_outputs(model, chains, q) -> dict:
     its norm ``tip_deflection{i}_m`` and its components along the global axes ``tip_deflection{i}_{x,y,z}_m``
     (m, the floating-frame displacement rotated by the link's frame, :meth:`Chain.driven_frame`), and the
     platform's Cardan angles ``platform_alpha{1,2,3}_rad`` (rad; the small rotations of Eq. 8's Delta P, zero
-    for the rigid IK). ``chains``: :func:`~flexrobot.chain.chains_from_config` of the model's robot."""
+    for the rigid IK).
+
+    Parameters
+    ----------
+    model : RobotModel
+        The robot's equations.
+    chains : list of Chain
+        :func:`~flexrobot.chain.chains_from_config` of the model's robot (or its ``Kinematics.chains``).
+    q : array_like (n,)
+        Coordinates.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.chain import chains_from_config
+    >>> from flexrobot.config import default_config
+    >>> model = RobotModel.from_config(default_config())
+    >>> out = elastic_outputs(model, chains_from_config(default_config()), np.zeros(87))
+    >>> out["tip_deflection1_m"], out["platform_alpha3_rad"]   # undeformed
+    (0.0, 0.0)
+    """
     local = model.tip_deflection(q)
     nc = model.n_chain
     theta = q[: 3 * nc].reshape(3, nc)[:, :3]
@@ -337,7 +716,26 @@ def elastic_outputs(model, chains, q) -> dict:
 
 
 def reduced_states(model, t_s, q) -> dict:
-    """``Results.states``: the samples of (t_s, q) every :data:`~flexrobot.results.STATES_EVERY_S`."""
+    """``Results.states``: the samples of (t_s, q) every :data:`~flexrobot.results.STATES_EVERY_S`.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The robot's equations (rigid or not).
+    t_s : ndarray (N,)
+        Times (s), evenly spaced.
+    q : ndarray (N, n)
+        Coordinates at those times.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> model = RobotModel.from_config(default_config(), rigid=True)
+    >>> t = 1e-3 * np.arange(101)
+    >>> reduced_states(model, t, np.zeros((101, 15)))["t_s"][:3]   # s
+    array([0.  , 0.01, 0.02])
+    """
     if len(t_s) < 2:
         return {"t_s": t_s, "q": q, "rigid": model.rigid}
     every = max(1, int(round(STATES_EVERY_S / (t_s[1] - t_s[0]))))
@@ -365,6 +763,33 @@ def linearized_modes(system: ConstrainedSystem, q, lam, t: float = 0.0, eps: flo
 
     K_t = d(Phi_q^T lambda - F)/dq by central differences, restricted with M to the null space of Phi_q
     (the motions the joints and drives allow).
+
+    Parameters
+    ----------
+    system : ConstrainedSystem
+        The system (drives held: the modes of the robot with locked drives).
+    q : array_like (n,)
+        The equilibrium's coordinates.
+    lam : array_like (n_constraints,)
+        Its multipliers.
+    t : float
+        Time (s).
+    eps : float
+        Central-difference step (in q's units).
+
+    Examples
+    --------
+        >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.kinematics import Kinematics
+    >>> model = RobotModel.from_config(default_config())
+    >>> p0 = np.array([0.1, 0.0, -0.7])
+    >>> theta = Kinematics(default_config()).inverse(p0)
+    >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+    >>> q0 = model.rigid_coordinates(theta, p0)
+    >>> q, lam = static_equilibrium(held, q0)
+    >>> round(float(linearized_modes(held, q, lam)[0]))   # Hz, the first mode (SPEC section 4: ~43 Hz)
+    43
     """
     import scipy.linalg as sla
 
@@ -404,9 +829,19 @@ class RobotPlant:
     rigid : bool
         Rigid driven links.
     options : RunOptions
+        Numerical settings (default :class:`RunOptions`).
     kinematics : Kinematics, optional
         The rigid mechanism's kinematics of ``config``'s geometry (a :class:`~flexrobot.runs.Run` passes its
         own, built once for the plant, the nominal model and the reference); default: built from ``config``.
+
+    Examples
+    --------
+        >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+    >>> plant.advance(0.002, plant.holding_torques)
+    >>> plant.t, plant.measure().platform_m.round(4) + 0.0   # s; m
+    (0.002, array([ 0.1,  0. , -0.7]))
     """
 
     def __init__(self, config, p0, rigid: bool = False, options: RunOptions | None = None, kinematics=None):
@@ -420,7 +855,22 @@ class RobotPlant:
         self.reset(p0)
 
     def reset(self, p0_m) -> None:
-        """Start again at rest in the static equilibrium at platform centre ``p0_m`` (m), t = 0."""
+        """Start again at rest in the static equilibrium at a platform centre, t = 0.
+
+        Parameters
+        ----------
+        p0_m : array_like (3,)
+            Platform centre (m).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+        >>> plant.reset(np.array([0.0, 0.0, -0.7]))
+        >>> plant.t, plant.holding_torques.round(1)   # s; N m
+        (0.0, array([-12.4, -12.4, -12.4]))
+        """
         p0 = np.asarray(p0_m, dtype=float)
         theta = self.kin.inverse(p0)
         held = ConstrainedSystem(self.model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
@@ -434,11 +884,38 @@ class RobotPlant:
 
     @property
     def t(self) -> float:
+        """Current time (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+        >>> plant.t
+        0.0
+        """
         return self.state.t
 
     def advance(self, t_end_s: float, tau) -> None:
-        """Integrate to ``t_end_s`` with drive torques ``tau`` (N m): (3,) held over the interval, or a
-        function of t (evaluated at each step's end t_k + h, before the compiled steps run)."""
+        """Integrate to ``t_end_s`` with the given drive torques.
+
+        Parameters
+        ----------
+        t_end_s : float
+            Where to stop (s), on the step grid.
+        tau : array_like (3,) or callable
+            Drive torques (N m): held over the interval, or ``tau(t)`` evaluated at each step's end t_k + h
+            (before the compiled steps run).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+        >>> plant.advance(0.003, lambda t: plant.holding_torques)
+        >>> plant.t
+        0.003
+        """
         h = self.stepper.h
         n = max(int(round((t_end_s - self.state.t) / h)), 0)
         if callable(tau):
@@ -447,7 +924,17 @@ class RobotPlant:
 
     def measure(self) -> Measurement:
         """Drive encoders, the platform centre and the links' root strain gauges, true values (the sensors add
-        noise)."""
+        noise).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+        >>> m = plant.measure()
+        >>> m.t_s, m.platform_m.round(4) + 0.0, m.strain.shape   # s; m; two bending strains per driven link
+        (0.0, array([ 0.1,  0. , -0.7]), (6,))
+        """
         idx, sl = self.model.drive_indices, self.model.platform_slice
         strain = None if self._strain_rows is None else self._strain_rows @ self.state.q
         return Measurement(t_s=self.state.t, theta1_rad=self.state.q[idx].copy(),
@@ -456,20 +943,58 @@ class RobotPlant:
 
     def outputs(self) -> dict:
         """What the results log besides the measurement: tip deflections (m), the platform's rotation (rad) and the
-        links' strain energy (J), see :func:`elastic_outputs`."""
+        links' strain energy (J), see :func:`elastic_outputs`.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+        >>> out = plant.outputs()
+        >>> round(out["tip_deflection1_m"] * 1e3, 2), out["strain_energy_J"] > 0   # the static sag (mm)
+        (0.12, True)
+        """
         out = elastic_outputs(self.model, self.chains, self.state.q)
         out["strain_energy_J"] = float(self.energy()["strain_J"])
         return out
 
     def snapshot(self) -> np.ndarray:
-        """The coordinates q (for drawing the run)."""
+        """The coordinates q (for drawing the run).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+        >>> plant.snapshot().shape
+        (87,)
+        """
         return self.state.q.copy()
 
     def description(self) -> dict:
-        """The robot, for drawing the run: rigid or not, and its configuration as TOML."""
+        """The robot, for drawing the run: rigid or not, and its configuration as TOML.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+        >>> d = plant.description()
+        >>> d["rigid"], d["config_toml"].splitlines()[0]
+        (False, 'name = "paper-robot"')
+        """
         return {"rigid": self.model.rigid, "config_toml": self.config.to_toml()}
 
     def energy(self) -> dict:
-        """Kinetic, gravitational, strain and total energy (J) of the current state (one kernel pass)."""
+        """Kinetic, gravitational, strain and total energy (J) of the current state (one kernel pass).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+        >>> plant.energy()["kinetic_J"]   # at rest
+        0.0
+        """
         return self.model.energy(self.state.q, self.state.v)
 

@@ -51,6 +51,16 @@ class RigidModel:
         The rigid mechanism's kinematics of ``config``'s geometry (the nominal robot differs from the true one
         in its masses only, so a run passes its one :class:`~flexrobot.kinematics.Kinematics`); default: built
         from ``config``.
+
+    Examples
+    --------
+        >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> model = RigidModel(default_config())
+    >>> p = np.array([0.1, 0.0, -0.7])
+    >>> theta1 = model.kin.inverse(p)[:, 0]   # the drive angles there (rad)
+    >>> model.torques(theta1, np.zeros(3), np.zeros(3)).round(2)   # holding the rigid robot at rest (N m)
+    array([-14.14, -11.25, -11.25])
     """
 
     def __init__(self, config, kinematics=None):
@@ -82,7 +92,26 @@ class RigidModel:
         return m_x, h_x, theta_dot, vps
 
     def task_dynamics(self, p, p_dot):
-        """M_x (3x3, kg) and h_x (3,, N) with J_d^T tau = M_x P_ddot + h_x; also returns J_d (rad/m)."""
+        """M_x (3x3, kg) and h_x (3,, N) with J_d^T tau = M_x P_ddot + h_x; also returns J_d (rad/m).
+
+        Parameters
+        ----------
+        p : array_like (3,)
+            Platform centre (m).
+        p_dot : array_like (3,)
+            Its velocity (m/s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> model = RigidModel(default_config())
+        >>> p = np.array([0.1, 0.0, -0.7])
+        >>> theta1 = model.kin.inverse(p)[:, 0]   # the drive angles there (rad)
+        >>> m_x, h_x, j_d = model.task_dynamics(p, np.zeros(3))
+        >>> bool(np.allclose(m_x, m_x.T)), h_x.round(1)   # at rest h_x is the weight (N)
+        (True, array([-5.5,  0. , 77.1]))
+        """
         p = np.asarray(p, dtype=float)
         theta = self.kin.inverse(p)
         a_inv = self.kin.chain_jacobians(theta)
@@ -90,12 +119,48 @@ class RigidModel:
         return m_x, h_x, a_inv[:, 0, :]
 
     def torques_task(self, p, p_dot, p_ddot) -> np.ndarray:
-        """Drive torques (N m) for a platform state (m, m/s, m/s^2)."""
+        """Drive torques (N m) for a platform state.
+
+        Parameters
+        ----------
+        p, p_dot, p_ddot : array_like (3,)
+            Platform centre (m), velocity (m/s), acceleration (m/s^2).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> model = RigidModel(default_config())
+        >>> p = np.array([0.1, 0.0, -0.7])
+        >>> theta1 = model.kin.inverse(p)[:, 0]   # the drive angles there (rad)
+        >>> model.torques_task(p, np.zeros(3), np.zeros(3)).round(2)
+        array([-14.14, -11.25, -11.25])
+        """
         m_x, h_x, j_d = self.task_dynamics(p, p_dot)
         return np.linalg.solve(j_d.T, m_x @ np.asarray(p_ddot, dtype=float) + h_x)
 
     def feedforward(self, trajectory, times_s) -> np.ndarray:
-        """tau_0 (n x 3, N m) along a trajectory (paper Eq. 12), computed in advance."""
+        """tau_0 (n x 3, N m) along a trajectory (paper Eq. 12), computed in advance.
+
+        Parameters
+        ----------
+        trajectory : Trajectory
+            The desired platform centre P_d(t).
+        times_s : array_like (n,)
+            Times (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> model = RigidModel(default_config())
+        >>> p = np.array([0.1, 0.0, -0.7])
+        >>> theta1 = model.kin.inverse(p)[:, 0]   # the drive angles there (rad)
+        >>> from flexrobot.trajectories import paper_circle
+        >>> model.feedforward(paper_circle(), [0.0, 0.5]).round(2)   # N m
+        array([[-13.6 , -11.57, -11.57],
+               [-13.03, -12.92, -10.79]])
+        """
         states = [trajectory.state(t) for t in times_s]
         p, p_dot, p_ddot = (np.array([st[j] for st in states], dtype=float).reshape(-1, 3) for j in range(3))
         return self.torques_task_batch(p, p_dot, p_ddot)
@@ -130,7 +195,29 @@ class RigidModel:
         return theta, a_inv
 
     def torques_task_batch(self, p, p_dot, p_ddot) -> np.ndarray:
-        """:meth:`torques_task` for N platform states (N, 3) each -> (N, 3) N m (conditioning checked)."""
+        """:meth:`torques_task` for N platform states (conditioning checked).
+
+        Parameters
+        ----------
+        p, p_dot, p_ddot : array_like (N, 3)
+            Platform centres (m), velocities (m/s), accelerations (m/s^2).
+
+        Returns
+        -------
+        ndarray (N, 3)
+            Drive torques (N m).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> model = RigidModel(default_config())
+        >>> p = np.array([0.1, 0.0, -0.7])
+        >>> theta1 = model.kin.inverse(p)[:, 0]   # the drive angles there (rad)
+        >>> model.torques_task_batch(np.tile(p, (2, 1)), np.zeros((2, 3)), np.zeros((2, 3))).round(2)
+        array([[-14.14, -11.25, -11.25],
+               [-14.14, -11.25, -11.25]])
+        """
         p, p_dot, p_ddot = (np.asarray(x, dtype=float).reshape(-1, 3) for x in (p, p_dot, p_ddot))
         theta, a_inv = self._joint_angles_batch(p)
         self.kin._check_conditioning(p, theta)
@@ -139,8 +226,33 @@ class RigidModel:
         return (_inv3(j_d_t) @ ((m_x @ p_ddot[..., None])[..., 0] + h_x)[..., None])[..., 0]
 
     def platform_positions(self, theta1, tol_m: float = 1e-13, max_iter: int = 50) -> np.ndarray:
-        """Forward kinematics for N drive-angle triples (N, 3) -> (N, 3) m: Newton on the closure, all
-        samples together (as :meth:`Kinematics.platform_position`, from its default guess)."""
+        """Forward kinematics for N drive-angle triples: Newton on the closure, all samples together (as
+        :meth:`Kinematics.platform_position`, from its default guess).
+
+        Parameters
+        ----------
+        theta1 : array_like (N, 3)
+            Drive angles (rad).
+        tol_m : float
+            Newton tolerance on the platform centre (m).
+        max_iter : int
+            Newton iterations before a WorkspaceError.
+
+        Returns
+        -------
+        ndarray (N, 3)
+            Platform centres (m).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> model = RigidModel(default_config())
+        >>> p = np.array([0.1, 0.0, -0.7])
+        >>> theta1 = model.kin.inverse(p)[:, 0]   # the drive angles there (rad)
+        >>> model.platform_positions(theta1[None]).round(6) + 0.0
+        array([[ 0.1,  0. , -0.7]])
+        """
         theta1 = np.asarray(theta1, dtype=float).reshape(-1, 3)
         p = np.tile([0.0, 0.0, -0.7], (len(theta1), 1))
         for _ in range(max_iter):
@@ -152,7 +264,33 @@ class RigidModel:
         raise WorkspaceError(f"forward kinematics did not converge for {len(theta1)} drive-angle samples")
 
     def drive_dynamics_batch(self, theta1, theta1_dot):
-        """:meth:`drive_dynamics` for N samples: theta1, theta1_dot (N, 3) -> M_d (N, 3, 3), h_d (N, 3)."""
+        """:meth:`drive_dynamics` for N samples.
+
+        Parameters
+        ----------
+        theta1 : array_like (N, 3)
+            Drive angles (rad).
+        theta1_dot : array_like (N, 3)
+            Drive rates (rad/s).
+
+        Returns
+        -------
+        m_d : ndarray (N, 3, 3)
+            Reduced inertias (kg m^2).
+        h_d : ndarray (N, 3)
+            Gravity and velocity torques (N m).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> model = RigidModel(default_config())
+        >>> p = np.array([0.1, 0.0, -0.7])
+        >>> theta1 = model.kin.inverse(p)[:, 0]   # the drive angles there (rad)
+        >>> m_d, h_d = model.drive_dynamics_batch(theta1[None], np.zeros((1, 3)))
+        >>> m_d.shape, h_d.round(2)
+        ((1, 3, 3), array([[-14.14, -11.25, -11.25]]))
+        """
         theta1 = np.asarray(theta1, dtype=float).reshape(-1, 3)
         theta1_dot = np.asarray(theta1_dot, dtype=float).reshape(-1, 3)
         p = self.platform_positions(theta1)
@@ -167,12 +305,54 @@ class RigidModel:
         return m_d, h_d
 
     def torques_batch(self, theta1, theta1_dot, theta1_ddot) -> np.ndarray:
-        """:meth:`torques` for N samples (N, 3) each -> (N, 3) N m."""
+        """:meth:`torques` for N samples.
+
+        Parameters
+        ----------
+        theta1, theta1_dot, theta1_ddot : array_like (N, 3)
+            Drive angles (rad), rates (rad/s), accelerations (rad/s^2).
+
+        Returns
+        -------
+        ndarray (N, 3)
+            Drive torques (N m).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> model = RigidModel(default_config())
+        >>> p = np.array([0.1, 0.0, -0.7])
+        >>> theta1 = model.kin.inverse(p)[:, 0]   # the drive angles there (rad)
+        >>> model.torques_batch(theta1[None], np.zeros((1, 3)), np.ones((1, 3))).round(2)
+        array([[-13.65, -10.76, -10.76]])
+        """
         m_d, h_d = self.drive_dynamics_batch(theta1, theta1_dot)
         return (m_d @ np.asarray(theta1_ddot, dtype=float).reshape(-1, 3, 1))[..., 0] + h_d
 
     def mass_matrix_batch(self, theta1) -> np.ndarray:
-        """:meth:`mass_matrix` for N drive-angle triples (N, 3) -> (N, 3, 3) kg m^2."""
+        """:meth:`mass_matrix` for N drive-angle triples.
+
+        Parameters
+        ----------
+        theta1 : array_like (N, 3)
+            Drive angles (rad).
+
+        Returns
+        -------
+        ndarray (N, 3, 3)
+            M_d (kg m^2).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> model = RigidModel(default_config())
+        >>> p = np.array([0.1, 0.0, -0.7])
+        >>> theta1 = model.kin.inverse(p)[:, 0]   # the drive angles there (rad)
+        >>> bool(np.allclose(model.mass_matrix_batch(theta1[None])[0], model.mass_matrix(theta1)))
+        True
+        """
         theta1 = np.asarray(theta1, dtype=float).reshape(-1, 3)
         return self.drive_dynamics_batch(theta1, np.zeros_like(theta1))[0]
 
@@ -182,6 +362,24 @@ class RigidModel:
 
         From J_d^T tau = M_x P_ddot + h_x and theta1_ddot = J_d P_ddot - b (b_i: the drive row of
         A_i^-1 A_i_dot theta_dot_i): M_d = J_d^-T M_x J_d^-1, h_d = J_d^-T (M_x J_d^-1 b + h_x).
+
+        Parameters
+        ----------
+        theta1 : array_like (3,)
+            Drive angles (rad).
+        theta1_dot : array_like (3,)
+            Drive rates (rad/s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> model = RigidModel(default_config())
+        >>> p = np.array([0.1, 0.0, -0.7])
+        >>> theta1 = model.kin.inverse(p)[:, 0]   # the drive angles there (rad)
+        >>> m_d, h_d = model.drive_dynamics(theta1, np.zeros(3))
+        >>> m_d.diagonal().round(3), h_d.round(2)   # kg m^2; N m
+        (array([0.657, 0.701, 0.701]), array([-14.14, -11.25, -11.25]))
         """
         theta1 = np.asarray(theta1, dtype=float)
         theta1_dot = np.asarray(theta1_dot, dtype=float)
@@ -209,13 +407,47 @@ class RigidModel:
         return self._config_value
 
     def mass_matrix(self, theta1) -> np.ndarray:
-        """Reduced inertia in drive coordinates M_d (kg m^2)."""
+        """Reduced inertia in drive coordinates M_d (kg m^2), the M_0 of the paper's Eq. 12.
+
+        Parameters
+        ----------
+        theta1 : array_like (3,)
+            Drive angles (rad).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> model = RigidModel(default_config())
+        >>> p = np.array([0.1, 0.0, -0.7])
+        >>> theta1 = model.kin.inverse(p)[:, 0]   # the drive angles there (rad)
+        >>> model.mass_matrix(theta1).round(4)
+        array([[ 0.6571, -0.0832, -0.0832],
+               [-0.0832,  0.7007, -0.1212],
+               [-0.0832, -0.1212,  0.7007]])
+        """
         theta1 = np.asarray(theta1, dtype=float)
         if self._state_key is not None and self._state_key[0] == theta1.tobytes():
             return self._state_value[0]
         return self.drive_dynamics(theta1, np.zeros(3))[0]
 
     def torques(self, theta1, theta1_dot, theta1_ddot) -> np.ndarray:
-        """Drive torques (N m) for drive angles, rates and accelerations (rad, rad/s, rad/s^2)."""
+        """Drive torques (N m) tau = M_d theta1_ddot + h_d (paper Eq. 12's tau_0 along a desired motion).
+
+        Parameters
+        ----------
+        theta1, theta1_dot, theta1_ddot : array_like (3,)
+            Drive angles (rad), rates (rad/s), accelerations (rad/s^2).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> model = RigidModel(default_config())
+        >>> p = np.array([0.1, 0.0, -0.7])
+        >>> theta1 = model.kin.inverse(p)[:, 0]   # the drive angles there (rad)
+        >>> model.torques(theta1, np.zeros(3), np.ones(3)).round(2)
+        array([-13.65, -10.76, -10.76])
+        """
         m_d, h_d = self.drive_dynamics(theta1, theta1_dot)
         return m_d @ np.asarray(theta1_ddot, dtype=float) + h_d

@@ -31,13 +31,52 @@ class NominalModel(Protocol):
     """The controller's model of the robot in drive coordinates (the paper's M0, C0, K0, G0, Eq. 12).
 
     The project's implementation is ``flexrobot.inverse_dynamics.RigidModel(config)``.
+
+    Examples
+    --------
+        >>> from flexrobot.config import default_config
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())   # the project's NominalModel
+    >>> theta1 = nominal.kin.inverse(np.array([0.1, 0.0, -0.7]))[:, 0]
+    >>> hasattr(nominal, "torques") and hasattr(nominal, "mass_matrix")
+    True
     """
 
     def torques(self, theta1: np.ndarray, theta1_dot: np.ndarray, theta1_ddot: np.ndarray) -> np.ndarray:
-        """Inverse dynamics: the drive torques (3,), N m, that move the nominal robot as given."""
+        """Inverse dynamics: the drive torques (3,), N m, that move the nominal robot as given.
+
+        Parameters
+        ----------
+        theta1, theta1_dot, theta1_ddot : ndarray (3,)
+            Drive angles (rad), rates (rad/s), accelerations (rad/s^2).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())   # the project's NominalModel
+        >>> theta1 = nominal.kin.inverse(np.array([0.1, 0.0, -0.7]))[:, 0]
+        >>> nominal.torques(theta1, np.zeros(3), np.zeros(3)).round(2)   # holding it at rest (N m)
+        array([-14.14, -11.25, -11.25])
+        """
 
     def mass_matrix(self, theta1: np.ndarray) -> np.ndarray:
-        """Reduced inertia (3, 3), kg m^2, in drive coordinates: tau = M0 theta1_ddot + h0(theta1, theta1_dot)."""
+        """Reduced inertia (3, 3), kg m^2, in drive coordinates: tau = M0 theta1_ddot + h0(theta1, theta1_dot).
+
+        Parameters
+        ----------
+        theta1 : ndarray (3,)
+            Drive angles (rad).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())   # the project's NominalModel
+        >>> theta1 = nominal.kin.inverse(np.array([0.1, 0.0, -0.7]))[:, 0]
+        >>> nominal.mass_matrix(theta1).shape
+        (3, 3)
+        """
 
 
 class Reference:
@@ -49,12 +88,23 @@ class Reference:
         Rigid-mechanism kinematics (IK, Jacobians).
     trajectory : flexrobot.trajectories.Trajectory
         Desired platform-centre trajectory with ``state(t) -> (p, p_dot, p_ddot)``.
+    cache_size : int
+        Instants kept by the per-time cache (least recently used dropped).
 
     Notes
     -----
     Results are cached per time (rounded to 1e-12 s), so several controllers or a feedforward table
     that share one reference compute the inverse kinematics once per instant. :meth:`tabulate` computes
     many instants at once (batch inverse kinematics) before a run, so that the run only looks them up.
+
+    Examples
+    --------
+        >>> from flexrobot.config import default_config
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> reference.task(0.0)[0]   # the paper circle's first point (m)
+    array([ 0.1,  0. , -0.7])
     """
 
     def __init__(self, kinematics, trajectory, cache_size: int = 65536):
@@ -66,7 +116,28 @@ class Reference:
     def tabulate(self, times_s) -> None:
         """Compute and keep the desired motion at all ``times_s`` (s) at once: the inverse kinematics, rates,
         accelerations and drive Jacobians of every instant in one broadcast pass (the same numbers as one
-        instant at a time). Raises WorkspaceError naming the first unreachable or ill-conditioned point."""
+        instant at a time).
+
+        Parameters
+        ----------
+        times_s : array_like (N,)
+            The instants (s).
+
+        Raises
+        ------
+        WorkspaceError
+            Naming the first unreachable or ill-conditioned point.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> reference.tabulate([0.0, 0.001, 0.002])
+        >>> bool(np.array_equal(reference.joint(0.001)[0], Reference(reference.kinematics, paper_circle()).joint(0.001)[0]))
+        True
+        """
         times = np.asarray(times_s, dtype=float).ravel()
         states = [self.trajectory.state(t) for t in times]
         p, p_dot, p_ddot = (np.array([np.asarray(s[j], dtype=float) for s in states]).reshape(-1, 3)
@@ -96,20 +167,83 @@ class Reference:
         return self._state(key) if entry is None else entry
 
     def joint(self, t_s: float):
-        """Desired drive angles, rates, accelerations (each (3,), rad, rad/s, rad/s^2) at ``t_s``."""
+        """Desired drive angles, rates, accelerations (each (3,), rad, rad/s, rad/s^2).
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> theta, theta_dot, theta_ddot = reference.joint(0.0)
+        >>> theta.round(4)   # rad
+        array([0.0758, 0.3599, 0.3599])
+        """
         return self._lookup(t_s)[0]
 
     def task(self, t_s: float):
-        """Desired platform centre, velocity, acceleration (each (3,), m, m/s, m/s^2) at ``t_s``."""
+        """Desired platform centre, velocity, acceleration (each (3,), m, m/s, m/s^2).
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> p, p_dot, p_ddot = reference.task(0.0)
+        >>> p_dot.round(3) + 0.0   # the paper circle starts moving (m/s)
+        array([0. , 0.2, 0. ])
+        """
         return self._lookup(t_s)[1]
 
     def drive_jacobian(self, t_s: float) -> np.ndarray:
-        """d(theta_1)/dP (3, 3), rad/m, at the desired platform centre at ``t_s``."""
+        """d(theta_1)/dP (3, 3), rad/m, at the desired platform centre.
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> theta_dot = reference.drive_jacobian(0.0) @ reference.task(0.0)[1]
+        >>> bool(np.allclose(theta_dot, reference.joint(0.0)[1]))   # J_d P_dot = theta_1_dot
+        True
+        """
         return self._lookup(t_s)[2]
 
 
 def check_rate(control_rate_hz) -> float:
-    """Validated control rate (Hz): finite and > 0."""
+    """Validated control rate (Hz): finite and > 0.
+
+    Parameters
+    ----------
+    control_rate_hz : float
+        The rate (Hz).
+
+    Examples
+    --------
+    >>> check_rate(500)
+    500.0
+    >>> check_rate(0)
+    Traceback (most recent call last):
+    ...
+    flexrobot.errors.FlexrobotError: control rate 0 Hz: must be > 0
+    """
     rate = float(control_rate_hz)
     if not (np.isfinite(rate) and rate > 0.0):
         raise FlexrobotError(f"control rate {control_rate_hz!r} Hz: must be > 0")
@@ -117,7 +251,31 @@ def check_rate(control_rate_hz) -> float:
 
 
 def gain_vector(name: str, value, positive: bool = False) -> np.ndarray:
-    """A gain as a (3,) float array; a scalar is broadcast. Raises FlexrobotError if negative or non-finite."""
+    """A gain as a (3,) float array; a scalar is broadcast.
+
+    Parameters
+    ----------
+    name : str
+        The gain's name (for the error message).
+    value : float or array_like (3,)
+        One number for every drive, or one per drive.
+    positive : bool
+        Require > 0 (else >= 0).
+
+    Raises
+    ------
+    FlexrobotError
+        If negative (or not > 0 when ``positive``), non-finite, or of the wrong shape.
+
+    Examples
+    --------
+    >>> gain_vector("kp", 2.0)
+    array([2., 2., 2.])
+    >>> gain_vector("kp", [1.0, -1.0, 1.0])
+    Traceback (most recent call last):
+    ...
+    flexrobot.errors.FlexrobotError: gain kp = [1.0, -1.0, 1.0]: must be >= 0 (a negative gain destabilises the loop)
+    """
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         arr = np.full(3, float(arr))
@@ -133,7 +291,31 @@ def gain_vector(name: str, value, positive: bool = False) -> np.ndarray:
 
 
 def gain_scalar(name: str, value, positive: bool = False) -> float:
-    """A scalar gain. Raises FlexrobotError if negative (or not > 0 when ``positive``) or non-finite."""
+    """A scalar gain.
+
+    Parameters
+    ----------
+    name : str
+        The gain's name (for the error message).
+    value : float
+        The gain.
+    positive : bool
+        Require > 0 (else >= 0).
+
+    Raises
+    ------
+    FlexrobotError
+        If negative (or not > 0 when ``positive``) or non-finite.
+
+    Examples
+    --------
+    >>> gain_scalar("gamma", 3)
+    3.0
+    >>> gain_scalar("gamma", 0.0, positive=True)
+    Traceback (most recent call last):
+    ...
+    flexrobot.errors.FlexrobotError: gain gamma = 0.0: must be > 0
+    """
     if np.ndim(value) != 0:
         raise FlexrobotError(f"gain {name} = {value!r}: expected one number")
     x = float(value)
@@ -165,6 +347,16 @@ class Controller:
     ----------
     name : str
         Registry name of the controller.
+
+    Examples
+    --------
+        >>> from flexrobot.config import default_config
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> c = Controller(reference, control_rate_hz=500.0)
+    >>> c.name, c.control_rate_hz, c.measurement
+    ('controller', 500.0, 'encoders')
     """
 
     name = "controller"
@@ -178,11 +370,43 @@ class Controller:
         self._t_prev_s = None
 
     def reset(self) -> None:
-        """Forget the controller's state (integrators, adapted weights) before a new run."""
+        """Forget the controller's state (integrators, adapted weights) before a new run.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> c = Controller(reference)
+        >>> c.reset()   # the next call's elapsed time is 0 again
+        """
         self._t_prev_s = None
 
     def torque(self, t_s: float, measurement: Measurement) -> np.ndarray:
-        """Drive torques (3,), N m, to hold until the next call."""
+        """Drive torques (3,), N m, to hold until the next call (each subclass's law).
+
+        Parameters
+        ----------
+        t_s : float
+            Time of the sample (s).
+        measurement : Measurement
+            What the sensors formed for the controller (:class:`flexrobot.sensors.Sensors`).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> Controller(reference).torque(0.0, on_track)   # the base class has no law
+        Traceback (most recent call last):
+        ...
+        NotImplementedError
+        """
         raise NotImplementedError
 
     def _elapsed_s(self, t_s: float) -> float:
@@ -194,7 +418,30 @@ class Controller:
     @staticmethod
     def tracking_error(measurement: Measurement):
         """Tracking error e (rad) and its rate e_dot (rad/s) in drive coordinates (paper Eq. 15), as the sensors
-        formed it."""
+        formed it.
+
+        Parameters
+        ----------
+        measurement : Measurement
+            A measurement read through :class:`flexrobot.sensors.Sensors`.
+
+        Raises
+        ------
+        FlexrobotError
+            If it carries no tracking error (the plant's raw measurement).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> Controller.tracking_error(on_track)
+        (array([0., 0., 0.]), array([0., 0., 0.]))
+        """
         if measurement.error_rad is None or measurement.error_dot_rad_s is None:
             raise FlexrobotError("the measurement carries no tracking error: read it through flexrobot.sensors.Sensors")
         return measurement.error_rad, measurement.error_dot_rad_s
@@ -211,6 +458,17 @@ class ControllerProtocol(Protocol):
         Calls per second (zero-order hold between calls).
     measurement : {"encoders", "platform", "fused"}
         The tracking error it wants from the sensors.
+
+    Examples
+    --------
+    >>> class Hold:   # a user's controller: constant torques
+    ...     name, control_rate_hz, measurement = "hold", 1000.0, "encoders"
+    ...     def reset(self):
+    ...         pass
+    ...     def torque(self, t_s, measurement):
+    ...         return np.array([-14.1, -11.3, -11.3])
+    >>> Hold().torque(0.0, None)   # anything with these members runs in the closed loop (N m)
+    array([-14.1, -11.3, -11.3])
     """
 
     name: str
@@ -218,14 +476,60 @@ class ControllerProtocol(Protocol):
     measurement: str
 
     def reset(self) -> None:
-        """Forget the state of a previous run."""
+        """Forget the state of a previous run.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.control import PIDController
+        >>> PIDController(reference).reset()
+        """
 
     def torque(self, t_s: float, measurement: Measurement) -> np.ndarray:
-        """Drive torques (3,), N m, from the measurement sampled at ``t_s``."""
+        """Drive torques (3,), N m, from the measurement sampled at ``t_s``.
+
+        Parameters
+        ----------
+        t_s : float
+            Time of the sample (s).
+        measurement : Measurement
+            What the sensors formed for the controller's declared ``measurement``.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> from flexrobot.control import PIDController
+        >>> PIDController(reference).torque(0.0, on_track) + 0.0   # on track: no correction (N m)
+        array([0., 0., 0.])
+        """
 
 
 def require_model(model, who: str):
-    """Refuse a model-based controller without a nominal model."""
+    """Refuse a model-based controller without a nominal model.
+
+    Parameters
+    ----------
+    model : NominalModel or None
+        The nominal model given.
+    who : str
+        The controller's name (for the error message).
+
+    Examples
+    --------
+    >>> require_model(None, "ctc")
+    Traceback (most recent call last):
+    ...
+    flexrobot.errors.FlexrobotError: controller 'ctc' needs model= (the nominal model, e.g. inverse_dynamics.RigidModel)
+    """
     if model is None:
         raise FlexrobotError(f"controller '{who}' needs model= (the nominal model, e.g. inverse_dynamics.RigidModel)")
     return model

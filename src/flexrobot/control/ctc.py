@@ -37,6 +37,22 @@ class ComputedTorqueController(Controller):
         Source of the error.
     control_rate_hz : float
         Calls per second.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> from flexrobot.sensors import Measurement
+    >>> theta, theta_dot, _ = reference.joint(0.0)
+    >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+    >>> ComputedTorqueController(reference, nominal).kp   # 1/s^2
+    array([15000., 15000., 15000.])
     """
 
     name = "ctc"
@@ -51,7 +67,32 @@ class ComputedTorqueController(Controller):
             raise FlexrobotError("computed torque: kp_1_s2 and kd_1_s must be > 0 (the error dynamics need both)")
 
     def torque(self, t_s: float, measurement) -> np.ndarray:
-        """Drive torques (3,), N m."""
+        """Drive torques (3,), N m: the nominal inverse dynamics at the commanded acceleration.
+
+        Parameters
+        ----------
+        t_s : float
+            Time of the sample (s).
+        measurement : Measurement
+            The tracking error (and the encoders' configuration).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> tau = ComputedTorqueController(reference, nominal).torque(0.0, on_track)
+        >>> bool(np.allclose(tau, nominal.torques(*reference.joint(0.0))))   # on track: the nominal tau_0
+        True
+        """
         self._elapsed_s(t_s)
         e, e_dot = self.tracking_error(measurement)
         theta_ddot_d = self.reference.joint(t_s)[2]

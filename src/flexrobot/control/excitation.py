@@ -27,9 +27,20 @@ class LissajousTrajectory(Trajectory):
 
     Attributes
     ----------
-    center_m, amplitude_m, omega_rad_s, phase_rad : tuples of 3 floats
+    center_m, amplitude_m : tuples of 3 floats
+        Centre c and amplitudes a per axis (m).
+    omega_rad_s, phase_rad : tuples of 3 floats
+        Angular rates (rad/s) and phases (rad) per axis.
     ramp_s : float
         Smooth start: the time runs up from rate 0 to 1 over ``ramp_s`` (0: none).
+    name : str
+        Shown in results.
+
+    Examples
+    --------
+    >>> p, v, a = LissajousTrajectory().state(0.0)
+    >>> p, v   # starts at rest at the centre (m, m/s)
+    (array([ 0. ,  0. , -0.7]), array([0., 0., 0.]))
     """
 
     center_m: tuple = (0.0, 0.0, -0.70)
@@ -58,12 +69,24 @@ class LissajousTrajectory(Trajectory):
 
 def training_trajectory() -> LissajousTrajectory:
     """The trajectory of the offline training runs (see the module docstring); starts at rest at the
-    centre of the working region, sweeps it in about 6 s."""
+    centre of the working region, sweeps it in about 6 s.
+
+    Examples
+    --------
+    >>> training_trajectory().name
+    'training-lissajous'
+    """
     return LissajousTrajectory()
 
 
 def validation_trajectory() -> LissajousTrajectory:
     """The validation trajectory: a Lissajous figure over the same working region with other frequencies,
-    phases and a smaller amplitude than :func:`training_trajectory` (neither training nor test trajectory)."""
+    phases and a smaller amplitude than :func:`training_trajectory` (neither training nor test trajectory).
+
+    Examples
+    --------
+    >>> validation_trajectory().amplitude_m   # m
+    (0.09, 0.1, 0.025)
+    """
     return LissajousTrajectory(amplitude_m=(0.09, 0.10, 0.025), omega_rad_s=(2.6, 1.7, 2.3),
                                phase_rad=(0.6, 1.1, 0.3), ramp_s=0.4, name="validation-lissajous")

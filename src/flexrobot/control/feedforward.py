@@ -36,6 +36,22 @@ class Tau0Table:
     Notes
     -----
     Before t = 0 the value at t = 0 is used. Grid values are computed once and kept.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> table = Tau0Table(reference, nominal)
+    >>> table(0.0).round(2)   # N m: the nominal torques at the circle's start
+    array([-13.6 , -11.57, -11.57])
+    >>> bool(np.allclose(table(0.0005), 0.5 * (table(0.0) + table(0.001))))   # linear between the nodes
+    True
     """
 
     #: "rigid" (tau_0 from ``model.torques``) or "flexible" (given samples, :meth:`from_samples`).
@@ -53,9 +69,37 @@ class Tau0Table:
 
     @classmethod
     def from_samples(cls, reference, model, dt_s: float, tau0_Nm, source: str = "flexible") -> "Tau0Table":
-        """A table of given tau_0 samples ``tau0_Nm[k]`` at t_k = k ``dt_s`` (N m, (K, 3)), e.g. the drive
-        torques of the nominal flexible robot (Eq. 12 with K0); after the last sample its value is held. The
-        inertia M0(theta_d) (:meth:`inertia`) is still the rigid ``model``'s."""
+        """A table of given tau_0 samples, e.g. the drive torques of the nominal flexible robot (Eq. 12 with
+        K0); after the last sample its value is held. The inertia M0(theta_d) (:meth:`inertia`) is still the
+        rigid ``model``'s.
+
+        Parameters
+        ----------
+        reference : Reference
+            The desired motion.
+        model : NominalModel
+            The rigid nominal model (for M0).
+        dt_s : float
+            Grid step t_k = k dt_s of the samples (s).
+        tau0_Nm : array_like (K, 3)
+            The samples (N m).
+        source : str
+            Where they come from (``"flexible"``: the nominal flexible robot).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> given = Tau0Table.from_samples(reference, nominal, 1e-3, [[1.0, 2.0, 3.0], [2.0, 3.0, 4.0]])
+        >>> given(0.0005), given(1.0), given.source   # interpolated; held after the last sample
+        (array([1.5, 2.5, 3.5]), array([2., 3., 4.]), 'flexible')
+        """
         tau = np.asarray(tau0_Nm, dtype=float)
         if tau.ndim != 2 or tau.shape[1] != 3 or not len(tau) or not np.all(np.isfinite(tau)):
             raise FlexrobotError(f"feedforward samples: expected finite (K, 3) torques, got shape {tau.shape}")
@@ -81,7 +125,27 @@ class Tau0Table:
 
     def inertia(self, t_s: float) -> np.ndarray:
         """M0(theta_d(t)) (3, 3), kg m^2: the nominal inertia at the desired configuration, at the grid point
-        nearest to ``t_s`` (computed with tau_0, so it costs nothing extra)."""
+        nearest to ``t_s`` (computed with tau_0, so it costs nothing extra).
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> table = Tau0Table(reference, nominal)
+        >>> bool(np.allclose(table.inertia(0.0), nominal.mass_matrix(reference.joint(0.0)[0])))
+        True
+        """
         k = int(round(max(float(t_s), 0.0) / self.dt_s))
         if self._last is not None:
             k = min(k, self._last)
@@ -89,12 +153,50 @@ class Tau0Table:
         return self._inertia[k]
 
     def state(self) -> dict:
-        """The grid values computed so far (to hand a table to another process, :meth:`load`)."""
+        """The grid values computed so far (to hand a table to another process, :meth:`load`).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> table = Tau0Table(reference, nominal)
+        >>> table.precompute(0.002)
+        >>> sorted(table.state()["tau0"])   # grid indices k of t_k = k dt_s
+        [0, 1, 2]
+        """
         return {"dt_s": self.dt_s, "tau0": dict(self._values), "inertia": dict(self._inertia), "last": self._last,
                 "source": self.source}
 
     def load(self, state: dict) -> "Tau0Table":
-        """Adopt grid values from :meth:`state` of a table on the same reference and model."""
+        """Adopt grid values from :meth:`state` of a table on the same reference and model.
+
+        Parameters
+        ----------
+        state : dict
+            A :meth:`state`.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> table = Tau0Table(reference, nominal)
+        >>> table.precompute(0.002)
+        >>> copy = Tau0Table(reference, nominal).load(table.state())
+        >>> bool(np.array_equal(copy(0.001), table(0.001)))
+        True
+        """
         if abs(state["dt_s"] - self.dt_s) > 1e-15:
             raise FlexrobotError(f"feedforward table: grid step {state['dt_s']} s, expected {self.dt_s} s")
         self._values.update(state["tau0"])
@@ -105,7 +207,28 @@ class Tau0Table:
     def precompute(self, t_end_s: float) -> None:
         """Evaluate the grid from 0 to ``t_end_s`` (inclusive) now: in one batch (the reference's
         ``tabulate``, the model's ``drive_dynamics_batch``) if the model offers it and the values are not given
-        samples, else node by node (given samples: their inertias)."""
+        samples, else node by node (given samples: their inertias).
+
+        Parameters
+        ----------
+        t_end_s : float
+            Last time of the grid (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> table = Tau0Table(reference, nominal)
+        >>> table.precompute(0.01)
+        >>> len(table.state()["tau0"])   # t_k = 0, 1, ..., 10 ms
+        11
+        """
         ks = [k for k in range(int(np.ceil(t_end_s / self.dt_s)) + 1) if k not in self._values]
         batch = getattr(self.model, "drive_dynamics_batch", None)
         if batch is None or not ks or self._last is not None:
@@ -148,6 +271,21 @@ class FeedforwardController(Controller):
         Grid step of the table built here (s).
     control_rate_hz : float
         Calls per second.
+    measurement : {"encoders", "platform", "fused"}
+        Declared for the sensors; not used.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> FeedforwardController(reference, nominal).torque(0.0, None).round(2)   # N m
+    array([-13.6 , -11.57, -11.57])
     """
 
     name = "feedforward"
@@ -158,12 +296,65 @@ class FeedforwardController(Controller):
         self.tau0 = make_tau0(reference, model, tau0, tau0_dt_s, self.name)
 
     def torque(self, t_s: float, measurement) -> np.ndarray:
-        """tau_0(t_s) (3,), N m; the measurement is not used."""
+        """tau_0(t_s) (3,), N m; the measurement is not used.
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+        measurement : Measurement or None
+            Ignored (open loop).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> controller = FeedforwardController(reference, nominal)
+        >>> bool(np.array_equal(controller.torque(0.001, None), controller.tau0(0.001)))
+        True
+        """
         return self.tau0(t_s)
 
 
 def make_tau0(reference, model, tau0, tau0_dt_s: float, who: str):
-    """The given table, or a new one from ``reference`` and ``model`` (which is then required)."""
+    """The given table, or a new one from ``reference`` and ``model`` (which is then required).
+
+    Parameters
+    ----------
+    reference : Reference
+        The desired motion.
+    model : NominalModel or None
+        The nominal model.
+    tau0 : Tau0Table or None
+        A shared table, returned as it is if given.
+    tau0_dt_s : float
+        Grid step of a new table (s).
+    who : str
+        The controller's name (for the error message).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> make_tau0(reference, nominal, None, 1e-3, "feedforward").dt_s
+    0.001
+    >>> make_tau0(reference, None, None, 1e-3, "feedforward")
+    Traceback (most recent call last):
+    ...
+    flexrobot.errors.FlexrobotError: controller 'feedforward' needs model= (the nominal model, e.g. inverse_dynamics.RigidModel)
+    """
     if tau0 is not None:
         return tau0
     return Tau0Table(reference, require_model(model, who), tau0_dt_s)

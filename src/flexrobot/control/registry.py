@@ -62,6 +62,12 @@ class ControllerSpec:
         Arguments of ``fixed`` that define the name and cannot be overridden.
     kind : {"controller", "open-loop", "ablation"}
         A closed-loop controller, the feedforward alone, or an ablation of the ASMNN.
+
+    Examples
+    --------
+    >>> row = CONTROLLERS["smc-bl"]
+    >>> row.cls.__name__, row.needs, row.kind
+    ('SlidingModeController', ('nominal', 'tau0'), 'controller')
     """
 
     cls: type
@@ -134,7 +140,22 @@ CONTROLLER_NAMES = tuple(CONTROLLERS)
 
 
 def controller_spec(name: str) -> ControllerSpec:
-    """The registry row of ``name``; FlexrobotError listing the known names otherwise."""
+    """The registry row of ``name``; FlexrobotError listing the known names otherwise.
+
+    Parameters
+    ----------
+    name : str
+        A controller name.
+
+    Examples
+    --------
+    >>> controller_spec("asmnn").needs
+    ('nominal', 'tau0', 'pretraining')
+    >>> controller_spec("lqr")   # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    flexrobot.errors.FlexrobotError: unknown controller 'lqr' (known: feedforward, pid, pid-ff, ...)
+    """
     try:
         return CONTROLLERS[name]
     except KeyError:

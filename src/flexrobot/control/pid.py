@@ -43,6 +43,16 @@ def tuning_trajectory(jump_start: bool = False) -> CircleTrajectory:
     A smaller, faster, off-centre circle at another height: r = 0.06 m, omega = 3 rad/s, centre
     (0.02, -0.01) m, z = -0.66 m; with a smooth start (ramp 0.3 s), or with ``jump_start`` at full speed
     from t = 0 (a velocity jump of 0.18 m/s, like the paper circle's 0.2 m/s, but in another direction).
+
+    Parameters
+    ----------
+    jump_start : bool
+        Start at full speed (else the smooth start).
+
+    Examples
+    --------
+    >>> tuning_trajectory().name, tuning_trajectory(jump_start=True).position(0.0)   # m
+    ('tuning-circle', array([ 0.08, -0.01, -0.66]))
     """
     if jump_start:
         return CircleTrajectory(radius_m=0.06, omega_rad_s=3.0, height_m=-0.66, ramp_s=0.0,
@@ -65,6 +75,13 @@ def paper_pid_gains(unit: str = "rad") -> dict:
     -------
     dict
         ``kp_Nm_rad``, ``ki_Nm_rad_s``, ``kd_Nm_s_rad`` (each a (3,) array).
+
+    Examples
+    --------
+    >>> paper_pid_gains()["kp_Nm_rad"]   # N m/rad
+    array([100., 150., 100.])
+    >>> paper_pid_gains("deg")["kp_Nm_rad"].round(1)   # the printed numbers read per degree
+    array([5729.6, 8594.4, 5729.6])
     """
     if unit not in ("rad", "deg"):
         raise FlexrobotError(f"paper PID gain unit '{unit}': expected 'rad' or 'deg'")
@@ -108,6 +125,24 @@ class PIDController(Controller):
     -----
     The derivative acts on e_dot = theta_1_dot - theta_1d_dot with the measured velocity (no derivative
     kick); the integral is a rectangle rule over the time between calls.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> from flexrobot.sensors import Measurement
+    >>> theta, theta_dot, _ = reference.joint(0.0)
+    >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+    >>> pid = PIDController(reference)   # the paper's gains, no feedforward
+    >>> late = Measurement(0.0, theta, theta_dot, error_rad=np.full(3, -0.01), error_dot_rad_s=np.zeros(3))
+    >>> pid.torque(0.0, late)   # -K_P e (N m)
+    array([1. , 1.5, 1. ])
     """
 
     name = "pid"
@@ -137,12 +172,60 @@ class PIDController(Controller):
         self.reset()
 
     def reset(self) -> None:
-        """Zero the integrator."""
+        """Zero the integrator.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> pid = PIDController(reference)
+        >>> late = Measurement(0.0, theta, theta_dot, error_rad=np.full(3, -0.01), error_dot_rad_s=np.zeros(3))
+        >>> _ = pid.torque(0.0, late), pid.torque(0.5, late)
+        >>> pid.integral_rad_s   # rad s
+        array([-0.005, -0.005, -0.005])
+        >>> pid.reset()
+        >>> pid.integral_rad_s
+        array([0., 0., 0.])
+        """
         super().reset()
         self.integral_rad_s = np.zeros(3)
 
     def torque(self, t_s: float, measurement) -> np.ndarray:
-        """Drive torques (3,), N m."""
+        """Drive torques (3,), N m: -K_P e - K_I int e dt - K_D e_dot (+ tau_0).
+
+        Parameters
+        ----------
+        t_s : float
+            Time of the sample (s).
+        measurement : Measurement
+            The tracking error.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> pid_ff = PIDController(reference, model=nominal, feedforward=True)
+        >>> pid_ff.torque(0.0, on_track).round(2)   # on track: tau_0 alone (N m)
+        array([-13.6 , -11.57, -11.57])
+        """
         dt = self._elapsed_s(t_s)
         e, e_dot = self.tracking_error(measurement)
         self.integral_rad_s += e * dt
@@ -172,6 +255,12 @@ def pid_gains_from_bandwidth(inertia_kg_m2, bandwidth_hz: float) -> dict:
     -------
     dict
         ``kp_Nm_rad``, ``ki_Nm_rad_s``, ``kd_Nm_s_rad``.
+
+    Examples
+    --------
+    >>> gains = pid_gains_from_bandwidth([0.7, 0.7, 0.7], 3.0)   # kg m^2, Hz
+    >>> gains["kd_Nm_s_rad"].round(2), gains["kp_Nm_rad"].round(1)   # 3 m omega, 3 m omega^2
+    (array([39.58, 39.58, 39.58]), array([746.1, 746.1, 746.1]))
     """
     m = gain_vector("inertia_kg_m2", inertia_kg_m2, positive=True)
     if not (np.isfinite(bandwidth_hz) and bandwidth_hz > 0.0):
@@ -181,7 +270,32 @@ def pid_gains_from_bandwidth(inertia_kg_m2, bandwidth_hz: float) -> dict:
 
 
 def nominal_drive_inertia(model, reference, t_end_s: float, samples: int = 21) -> np.ndarray:
-    """Mean over the reference of the diagonal of M0(theta_1d(t)) (kg m^2), t in [0, t_end_s]."""
+    """Mean over the reference of the diagonal of M0(theta_1d(t)) (kg m^2), t in [0, t_end_s].
+
+    Parameters
+    ----------
+    model : NominalModel
+        The nominal model.
+    reference : Reference
+        The desired motion.
+    t_end_s : float
+        End of the span (s).
+    samples : int
+        Instants, evenly spaced over it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> nominal_drive_inertia(nominal, reference, 0.0, samples=1).round(3)   # kg m^2
+    array([0.657, 0.701, 0.701])
+    """
     diags = [np.diag(model.mass_matrix(reference.joint(t)[0])) for t in np.linspace(0.0, t_end_s, samples)]
     return np.mean(diags, axis=0)
 
@@ -196,13 +310,30 @@ DEFAULT_PID_KI_RATIOS_1_S = (2.0, 6.0)
 
 
 def default_pid_candidates() -> list:
-    """The default candidate gains of :func:`tune_pid` (a list of keyword dicts of :class:`PIDController`)."""
+    """The default candidate gains of :func:`tune_pid` (a list of keyword dicts of :class:`PIDController`).
+
+    Examples
+    --------
+    >>> [candidate_label(c) for c in default_pid_candidates()][:3]   # K_P/K_I/K_D of drive 1
+    ['3000/6000/130', '3000/18000/130', '6000/12000/130']
+    """
     return [{"kp_Nm_rad": np.full(3, kp), "ki_Nm_rad_s": np.full(3, r * kp), "kd_Nm_s_rad": np.full(3, DEFAULT_PID_KD_NM_S_RAD)}
             for kp in DEFAULT_PID_KP_NM_RAD for r in DEFAULT_PID_KI_RATIOS_1_S]
 
 
 def candidate_label(gains: dict) -> str:
-    """A short label of a candidate: 'K_P/K_I/K_D' of drive 1."""
+    """A short label of a candidate: 'K_P/K_I/K_D' of drive 1.
+
+    Parameters
+    ----------
+    gains : dict
+        Keyword arguments of :class:`PIDController`.
+
+    Examples
+    --------
+    >>> candidate_label(paper_pid_gains())
+    '100/0/50'
+    """
     return f"{gains['kp_Nm_rad'][0]:.0f}/{gains['ki_Nm_rad_s'][0]:.0f}/{gains['kd_Nm_s_rad'][0]:.0f}"
 
 
@@ -228,6 +359,12 @@ class PIDTuning:
         The cost of every candidate (inf where the run failed).
     candidates : list of dict
         Every candidate's gains.
+
+    Examples
+    --------
+    >>> tuning = select_tuning(default_pid_candidates()[:2], [2.0, 1.0])
+    >>> candidate_label(tuning.gains), tuning.costs
+    ('3000/18000/130', [2.0, 1.0])
     """
 
     kp_Nm_rad: np.ndarray
@@ -243,7 +380,13 @@ class PIDTuning:
 
     @property
     def gains(self) -> dict:
-        """The gains as keyword arguments of :class:`PIDController`."""
+        """The gains as keyword arguments of :class:`PIDController`.
+
+        Examples
+        --------
+        >>> sorted(select_tuning(default_pid_candidates()[:1], [1.0]).gains)
+        ['kd_Nm_s_rad', 'ki_Nm_rad_s', 'kp_Nm_rad']
+        """
         return {"kp_Nm_rad": self.kp_Nm_rad, "ki_Nm_rad_s": self.ki_Nm_rad_s, "kd_Nm_s_rad": self.kd_Nm_s_rad}
 
 
@@ -302,6 +445,23 @@ def tune_pid(
     Returns
     -------
     PIDTuning
+
+    Examples
+    --------
+    A stand-in cost instead of closed-loop runs (a run, :func:`flexrobot.runs.tune_pid_gains`, simulates each):
+
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> cost = lambda controller: abs(controller.kp[0] - 6000.0)   # any callable controller -> float
+    >>> tuning = tune_pid(nominal, reference.kinematics, simulate=cost)
+    >>> candidate_label(tuning.gains), tuning.trajectory_name   # the first of the two cheapest wins
+    ('6000/12000/130', 'tuning-circle-jump')
     """
     trajectory = tuning_trajectory(jump_start=True) if trajectory is None else trajectory
     reference = Reference(kinematics, trajectory)
@@ -351,8 +511,20 @@ def select_tuning(candidates, costs, feedforward: bool = True, trajectory_name: 
         Candidate gains.
     costs : sequence of float
         The cost of each.
+    feedforward : bool
+        Whether the costs were found with tau_0 on (recorded).
+    trajectory_name : str
+        The tuning trajectory (recorded, and named if every candidate failed).
     bandwidths_hz : sequence of float, optional
         The bandwidths the candidates were placed at (recorded in the result).
+    inertia_kg_m2 : array_like (3,), optional
+        The nominal drive inertia they were placed on (recorded).
+
+    Examples
+    --------
+    >>> tuning = select_tuning(default_pid_candidates()[:3], [3.0, float("nan"), 1.0])   # NaN: a failed run
+    >>> candidate_label(tuning.gains), tuning.costs
+    ('6000/12000/130', [3.0, inf, 1.0])
     """
     costs = [float(c) if np.isfinite(c) else float("inf") for c in costs]
     if len(costs) != len(candidates) or not candidates:

@@ -52,6 +52,13 @@ def reaching_direction(s: np.ndarray, boundary_layer_rad_s=None) -> np.ndarray:
     -------
     ndarray (3,)
         A vector of norm <= 1 parallel to s.
+
+    Examples
+    --------
+    >>> reaching_direction(np.array([3.0, 0.0, 4.0]))   # s/||s||
+    array([0.6, 0. , 0.8])
+    >>> reaching_direction(np.array([0.03, 0.0, 0.04]), boundary_layer_rad_s=0.1)   # inside the layer: s/phi
+    array([0.3, 0. , 0.4])
     """
     norm = float(np.linalg.norm(s))
     if boundary_layer_rad_s is None:
@@ -94,6 +101,23 @@ class SlidingModeController(Controller):
     ----------
     last_s : ndarray (3,)
         The sliding variable at the last call (rad/s).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> from flexrobot.sensors import Measurement
+    >>> theta, theta_dot, _ = reference.joint(0.0)
+    >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+    >>> smc = SlidingModeController(reference, nominal)
+    >>> smc.c, smc.k1, smc.k2   # 1/s, rad/s^2, 1/s
+    (array([90., 90., 90.]), 3.0, 95.0)
     """
 
     name = "smc"
@@ -127,27 +151,154 @@ class SlidingModeController(Controller):
         self.reset()
 
     def reset(self) -> None:
-        """Forget the last sliding variable."""
+        """Forget the last sliding variable.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> smc = SlidingModeController(reference, nominal)
+        >>> smc.reset()
+        >>> smc.last_s
+        array([0., 0., 0.])
+        """
         super().reset()
         self.last_s = np.zeros(3)
 
     def nominal_inertia(self, t_s: float, theta: np.ndarray) -> np.ndarray:
-        """M0 (3, 3), kg m^2, at theta_d(t_s) or at the measured ``theta`` (see ``inertia``)."""
+        """M0 (3, 3), kg m^2, at theta_d(t_s) or at the measured ``theta`` (see ``inertia``).
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+        theta : ndarray (3,)
+            Measured drive angles (rad).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> smc = SlidingModeController(reference, nominal)
+        >>> bool(np.allclose(smc.nominal_inertia(0.0, theta), nominal.mass_matrix(theta)))   # on track
+        True
+        """
         if self.inertia == "desired":
             return self.tau0.inertia(t_s)
         return self.model.mass_matrix(theta)
 
     def sliding_torque(self, theta: np.ndarray, e_dot: np.ndarray, s: np.ndarray, t_s: float = 0.0) -> np.ndarray:
-        """tau_f = -M0 [c e_dot + k1 sig(s) + k2 s] (3,), N m."""
+        """tau_f = -M0 [c e_dot + k1 sig(s) + k2 s] (3,), N m.
+
+        Parameters
+        ----------
+        theta : ndarray (3,)
+            Measured drive angles (rad).
+        e_dot : ndarray (3,)
+            Error rate (rad/s).
+        s : ndarray (3,)
+            Sliding variable (rad/s).
+        t_s : float
+            Time (s), for M0 at theta_d(t).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> smc = SlidingModeController(reference, nominal)
+        >>> smc.sliding_torque(theta, np.zeros(3), np.zeros(3)) + 0.0   # on the surface at rest: nothing (N m)
+        array([0., 0., 0.])
+        """
         sig = reaching_direction(s, self.boundary_layer_rad_s)
         return -self.nominal_inertia(t_s, theta) @ (self.c * e_dot + self.k1 * sig + self.k2 * s)
 
     def compensation(self, t_s: float, dt_s: float, e: np.ndarray, e_dot: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Extra torque tau_d added to tau_0 + tau_f (none here; the network in ASMNN)."""
+        """Extra torque tau_d added to tau_0 + tau_f (none here; the network in ASMNN).
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+        dt_s : float
+            Time since the previous call (s).
+        e, e_dot : ndarray (3,)
+            Tracking error (rad) and its rate (rad/s).
+        s : ndarray (3,)
+            Sliding variable (rad/s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> smc = SlidingModeController(reference, nominal)
+        >>> smc.compensation(0.0, 0.001, np.zeros(3), np.zeros(3), np.zeros(3))
+        array([0., 0., 0.])
+        """
         return np.zeros(3)
 
     def torque(self, t_s: float, measurement) -> np.ndarray:
-        """Drive torques (3,), N m."""
+        """Drive torques (3,), N m: tau_0 + tau_f (+ tau_d).
+
+        Parameters
+        ----------
+        t_s : float
+            Time of the sample (s).
+        measurement : Measurement
+            The tracking error (and the encoders' angles).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> smc = SlidingModeController(reference, nominal)
+        >>> bool(np.allclose(smc.torque(0.0, on_track), smc.tau0(0.0)))   # on track: tau_0 alone
+        True
+        """
         dt = self._elapsed_s(t_s)
         e, e_dot = self.tracking_error(measurement)
         s = e_dot + self.c * e

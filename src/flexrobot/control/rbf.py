@@ -30,14 +30,46 @@ N_INPUTS = 5
 
 
 def check_hidden_units(n_hidden) -> int:
-    """Validated number of hidden units (an integer >= 1)."""
+    """Validated number of hidden units (an integer >= 1).
+
+    Parameters
+    ----------
+    n_hidden : int
+        The number asked for.
+
+    Examples
+    --------
+    >>> check_hidden_units(5)
+    5
+    >>> check_hidden_units(2.5)
+    Traceback (most recent call last):
+    ...
+    flexrobot.errors.FlexrobotError: hidden units 2.5: must be an integer >= 1
+    """
     if isinstance(n_hidden, bool) or not isinstance(n_hidden, (int, np.integer)) or n_hidden < 1:
         raise FlexrobotError(f"hidden units {n_hidden!r}: must be an integer >= 1")
     return int(n_hidden)
 
 
 def default_centers(n_hidden: int, n_inputs: int = N_INPUTS, low: float = -1.0, high: float = 1.0) -> np.ndarray:
-    """Centres (n_hidden, n_inputs): unit k at a_k (1, ..., 1), a_k evenly spaced in [low, high]."""
+    """Centres (n_hidden, n_inputs): unit k at a_k (1, ..., 1), a_k evenly spaced in [low, high].
+
+    Parameters
+    ----------
+    n_hidden : int
+        Hidden units.
+    n_inputs : int
+        Input dimension.
+    low, high : float
+        The range of a_k.
+
+    Examples
+    --------
+    >>> default_centers(3, 2)
+    array([[-1., -1.],
+           [ 0.,  0.],
+           [ 1.,  1.]])
+    """
     n_hidden = check_hidden_units(n_hidden)
     a = np.linspace(low, high, n_hidden) if n_hidden > 1 else np.array([0.5 * (low + high)])
     return np.repeat(a[:, None], n_inputs, axis=1)
@@ -58,6 +90,11 @@ def gaussian_units(x, centers: np.ndarray, widths) -> np.ndarray:
     Returns
     -------
     ndarray (..., n_hidden)
+
+    Examples
+    --------
+    >>> gaussian_units([1.0, 0.0], np.array([[0.0, 0.0], [1.0, 0.0]]), 2.0)   # exp(-1/4), exp(0)
+    array([0.77880078, 1.        ])
     """
     x = np.asarray(x, dtype=float)
     d2 = np.sum((x[..., None, :] - centers) ** 2, axis=-1)
@@ -77,6 +114,11 @@ def asmnn_input(e, e_dot, p_d, p_dot_d, p_ddot_d) -> np.ndarray:
     Returns
     -------
     ndarray (3, 5)
+
+    Examples
+    --------
+    >>> asmnn_input(np.zeros(3), np.zeros(3), [0.1, 0.0, -0.7], np.zeros(3), np.zeros(3))[2]   # drive 3: the Z axis
+    array([ 0. ,  0. , -0.7,  0. ,  0. ])
     """
     return np.column_stack([e, e_dot, p_d, p_dot_d, p_ddot_d]).astype(float)
 
@@ -95,6 +137,12 @@ class TrainingResult:
         First step at which E <= target_error (None if never or no target).
     seed : int
         The seed used (initial weights, mini-batches).
+
+    Examples
+    --------
+    >>> result = train_momentum(np.eye(2), [1.0, 2.0], max_steps=100, target_error=1e-3)
+    >>> result.steps, result.steps_to_target, result.weights.round(3)
+    (100, 15, array([1., 2.]))
     """
 
     weights: np.ndarray
@@ -104,12 +152,24 @@ class TrainingResult:
 
     @property
     def steps(self) -> int:
-        """Number of updates made."""
+        """Number of updates made.
+
+        Examples
+        --------
+        >>> train_momentum(np.eye(2), [1.0, 2.0], max_steps=10).steps
+        10
+        """
         return len(self.error_index) - 1
 
     @property
     def final_error(self) -> float:
-        """E after the last update."""
+        """E after the last update.
+
+        Examples
+        --------
+        >>> train_momentum(np.eye(2), [1.0, 2.0], max_steps=200).final_error < 1e-12
+        True
+        """
         return float(self.error_index[-1])
 
 
@@ -161,6 +221,13 @@ def train_momentum(
     ------
     FlexrobotError
         On bad shapes or parameters, or if the error index diverges (lower ``eta``).
+
+    Examples
+    --------
+    >>> h = np.array([[1.0, 0.5], [0.5, 1.0], [0.2, 0.9]])   # hidden outputs of 3 samples
+    >>> result = train_momentum(h, h @ [2.0, -1.0], eta=0.5, max_steps=2000)
+    >>> result.weights.round(4), bool(result.error_index[0] > result.final_error)
+    (array([ 2., -1.]), True)
     """
     h = np.asarray(features, dtype=float)
     y = np.asarray(targets, dtype=float)
@@ -215,6 +282,12 @@ class RBFNetwork:
         Default :func:`default_centers`.
     weights : array (n_hidden,), optional
         Default zeros.
+
+    Examples
+    --------
+    >>> net = RBFNetwork(n_inputs=5, n_hidden=4)
+    >>> net.centers.shape, float(net.predict(np.zeros(5)))   # untrained: zero weights
+    ((4, 5), 0.0)
     """
 
     def __init__(self, n_inputs: int = N_INPUTS, n_hidden: int = 5, width: float = PAPER_WIDTH, centers=None,
@@ -229,15 +302,57 @@ class RBFNetwork:
         self.weights = np.zeros(self.n_hidden) if weights is None else np.array(weights, dtype=float).reshape(self.n_hidden)
 
     def hidden(self, x) -> np.ndarray:
-        """h(x) (..., n_hidden) (Eq. 19)."""
+        """h(x) (..., n_hidden) (Eq. 19).
+
+        Parameters
+        ----------
+        x : array_like (..., n_inputs)
+            Inputs.
+
+        Examples
+        --------
+        >>> net = RBFNetwork(n_inputs=1, n_hidden=3, width=1.0, centers=[[-1.0], [0.0], [1.0]], weights=[1.0, 2.0, 3.0])
+        >>> net.hidden([0.0]).round(4)
+        array([0.3679, 1.    , 0.3679])
+        """
         return gaussian_units(x, self.centers, self.widths)
 
     def predict(self, x):
-        """f_hat(x) = W^T h(x) (Eq. 21)."""
+        """f_hat(x) = W^T h(x) (Eq. 21).
+
+        Parameters
+        ----------
+        x : array_like (..., n_inputs)
+            Inputs.
+
+        Examples
+        --------
+        >>> net = RBFNetwork(n_inputs=1, n_hidden=3, width=1.0, centers=[[-1.0], [0.0], [1.0]], weights=[1.0, 2.0, 3.0])
+        >>> round(float(net.predict([0.0])), 4)   # 1 e^-1 + 2 + 3 e^-1
+        3.4715
+        """
         return self.hidden(x) @ self.weights
 
     def fit(self, x, y, **kwargs) -> TrainingResult:
-        """Train the weights offline by :func:`train_momentum` (keyword arguments passed on); keeps the result."""
+        """Train the weights offline by :func:`train_momentum`; keeps the result.
+
+        Parameters
+        ----------
+        x : array_like (NS, n_inputs)
+            Sample inputs.
+        y : array_like (NS,)
+            Targets f(x).
+        **kwargs
+            Passed on to :func:`train_momentum` (``eta``, ``alpha``, ``max_steps``, ...).
+
+        Examples
+        --------
+        >>> x = np.linspace(-np.pi, np.pi, 200)[:, None]
+        >>> net = RBFNetwork(n_inputs=1, n_hidden=9, width=1.0, centers=np.linspace(-np.pi, np.pi, 9)[:, None])
+        >>> result = net.fit(x, np.sin(x[:, 0]), eta=0.5, alpha=0.8, max_steps=3000)
+        >>> bool(result.final_error < 1e-3), bool(np.array_equal(net.weights, result.weights))
+        (True, True)
+        """
         result = train_momentum(self.hidden(x), y, **kwargs)
         self.weights = result.weights
         return result

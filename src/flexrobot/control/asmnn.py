@@ -92,6 +92,18 @@ def asmnn_centers(n_hidden: int) -> np.ndarray:
     normalised desired motion lives). Centres on the diagonal a (1, ..., 1) (:func:`default_centers`) make
     every unit a function of the one projection x . (1, ..., 1), in which a circle's position and
     acceleration cancel: such a network cannot represent the first harmonic of the motion.
+
+    Parameters
+    ----------
+    n_hidden : int
+        Hidden units (>= 1).
+
+    Examples
+    --------
+    >>> asmnn_centers(3).round(3)
+    array([[ 0.   ,  0.   ,  0.   ,  0.   ,  0.   ],
+           [ 0.   ,  0.   ,  0.   , -0.333, -0.6  ],
+           [ 0.   ,  0.   , -0.5  ,  0.333, -0.2  ]])
     """
     from .rbf import check_hidden_units
 
@@ -123,6 +135,11 @@ def lyapunov(s, W_tilde, gamma, mass_matrix=None) -> float:
     -------
     float
         V (J when ``mass_matrix`` is given).
+
+    Examples
+    --------
+    >>> lyapunov([1.0, 0.0, 0.0], np.ones((5, 3)), gamma=3.0)   # 1/2 + 15 / (2 x 3)
+    3.0
     """
     s = np.asarray(s, dtype=float)
     gamma = gain_scalar("gamma", gamma, positive=True)
@@ -183,6 +200,23 @@ class ASMNN(SlidingModeController):
         Sliding variable at the last call.
     log : list of dict
         The recorded samples (if ``record``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> from flexrobot.sensors import Measurement
+    >>> theta, theta_dot, _ = reference.joint(0.0)
+    >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+    >>> asmnn = ASMNN(reference, nominal)   # untrained: zero weights
+    >>> asmnn.weights.shape, asmnn.trajectory_input
+    ((5, 3), 'position')
     """
 
     name = "asmnn"
@@ -244,7 +278,27 @@ class ASMNN(SlidingModeController):
                          inertia, measurement, control_rate_hz)
 
     def reset(self) -> None:
-        """Back to the initial weights; clear the log."""
+        """Back to the initial weights; clear the log.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> asmnn = ASMNN(reference, nominal)
+        >>> asmnn.weights += 1.0
+        >>> asmnn.reset()
+        >>> float(abs(asmnn.weights).max())
+        0.0
+        """
         super().reset()
         self.weights = self.initial_weights.copy()
         self._w_dot = None
@@ -254,7 +308,32 @@ class ASMNN(SlidingModeController):
     def network_input(self, t_s: float, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
         """Normalised x (3, 5): row i = ([e_i, e_dot_i, trajectory part] - offset_i) / scale, clipped; the
         trajectory part is P_d (``"position"``), (P_d,i, P_d_dot,i, P_d_ddot,i) (``"task"``, paper Section 5.3)
-        or (theta_d,i, theta_d_dot,i, theta_d_ddot,i) (``"drive"``), see :data:`TRAJECTORY_INPUTS`."""
+        or (theta_d,i, theta_d_dot,i, theta_d_ddot,i) (``"drive"``), see :data:`TRAJECTORY_INPUTS`.
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s), for the desired motion.
+        e, e_dot : ndarray (3,)
+            Tracking error (rad) and its rate (rad/s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> asmnn = ASMNN(reference, nominal)
+        >>> asmnn.network_input(0.0, np.zeros(3), np.zeros(3))[0]   # P_d = (0.1, 0, -0.7) m normalised
+        array([0., 0., 1., 0., 0.])
+        """
         if self.trajectory_input == "position":
             p_d = self.reference.task(t_s)[0]
             x = np.column_stack([e, e_dot, np.broadcast_to(p_d, (3, 3))]).astype(float)
@@ -271,7 +350,36 @@ class ASMNN(SlidingModeController):
         self.weights *= np.minimum(1.0, self.w_max / np.maximum(norms, 1e-300))
 
     def compensation(self, t_s, dt_s, e, e_dot, s) -> np.ndarray:
-        """tau_d = W_hat_i^T h(x_i) (3,), N m, after the Euler step of the adaptive law over ``dt_s``."""
+        """tau_d = W_hat_i^T h(x_i) (3,), N m, after the Euler step of the adaptive law (Eq. 22) over ``dt_s``.
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+        dt_s : float
+            Time since the previous call (s): the step of the weights' law.
+        e, e_dot : ndarray (3,)
+            Tracking error (rad) and its rate (rad/s).
+        s : ndarray (3,)
+            Sliding variable (rad/s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> asmnn = ASMNN(reference, nominal)
+        >>> asmnn.compensation(0.0, 0.0, np.zeros(3), np.zeros(3), np.zeros(3))   # zero weights (N m)
+        array([0., 0., 0.])
+        """
         x = self.network_input(t_s, e, e_dot)
         self._last_x = x
         if not self.use_network:
@@ -285,7 +393,32 @@ class ASMNN(SlidingModeController):
         return tau_d
 
     def torque(self, t_s: float, measurement) -> np.ndarray:
-        """Drive torques (3,), N m."""
+        """Drive torques (3,), N m: tau_0 + tau_f + tau_d (recorded if ``record``).
+
+        Parameters
+        ----------
+        t_s : float
+            Time of the sample (s).
+        measurement : Measurement
+            The tracking error (and the encoders' angles and rates).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> asmnn = ASMNN(reference, nominal)
+        >>> bool(np.allclose(asmnn.torque(0.0, on_track), asmnn.tau0(0.0)))   # on track, untrained: tau_0
+        True
+        """
         tau = super().torque(t_s, measurement)
         if self.record:
             self.log.append({
@@ -318,6 +451,29 @@ def pretraining_samples(log, model):
         Network inputs.
     targets_Nm : ndarray (N, 3)
         d_hat per drive.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> from flexrobot.sensors import Measurement
+    >>> def simulate(controller):   # a stand-in for a closed loop: 5 control periods on track
+    ...     for k in range(5):
+    ...         t = 1e-3 * k
+    ...         theta, theta_dot, _ = controller.reference.joint(t)
+    ...         zero = np.zeros(3)
+    ...         controller.torque(t, Measurement(t, theta, theta_dot, error_rad=zero, error_dot_rad_s=zero))
+    >>> recorder = ASMNN(reference, nominal, record=True)
+    >>> simulate(recorder)
+    >>> x, targets = pretraining_samples(recorder.log, nominal)
+    >>> x.shape, targets.shape   # one sample per hold interval
+    ((4, 3, 5), (4, 3))
     """
     if len(log) < 3:
         raise FlexrobotError("pretraining: the recorded run has fewer than 3 samples")
@@ -350,6 +506,11 @@ class PretrainResult:
         One per drive (error index per step, steps to target).
     samples : int
         Training samples used (NS).
+
+    Examples
+    --------
+    >>> PretrainResult(np.zeros((5, 3))).samples
+    0
     """
 
     weights: np.ndarray
@@ -364,7 +525,7 @@ def fit_network(network: RBFNetwork, x, targets, n_samples: int = DEFAULT_TRAINI
     Parameters
     ----------
     network : RBFNetwork
-        Gives the units (centres, widths, input scale); its weights are not changed.
+        Gives the units (centres, widths); its weights are not changed.
     x : array (N, 3, 5)
         Inputs per sample and drive.
     targets : array (N, 3)
@@ -379,6 +540,15 @@ def fit_network(network: RBFNetwork, x, targets, n_samples: int = DEFAULT_TRAINI
     Returns
     -------
     PretrainResult
+
+    Examples
+    --------
+    >>> network = RBFNetwork(N_INPUTS, 3, centers=asmnn_centers(3))
+    >>> result = fit_network(network, np.zeros((10, 3, 5)), np.ones((10, 3)), max_steps=200)
+    >>> result.weights.round(3)   # each drive's three weights, trained on 10 samples of f = 1 N m
+    array([[0.383, 0.383, 0.383],
+           [0.341, 0.341, 0.341],
+           [0.347, 0.347, 0.347]])
     """
     x = np.asarray(x, dtype=float)
     targets = np.asarray(targets, dtype=float)
@@ -412,6 +582,27 @@ def record_pretraining(simulate, reference, model, **asmnn_kwargs):
         The torque the nominal model misses (N m), per sample and drive.
     t_s : ndarray (N,)
         Times of the samples (s).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> from flexrobot.sensors import Measurement
+    >>> def simulate(controller):   # a stand-in for a closed loop: 5 control periods on track
+    ...     for k in range(5):
+    ...         t = 1e-3 * k
+    ...         theta, theta_dot, _ = controller.reference.joint(t)
+    ...         zero = np.zeros(3)
+    ...         controller.torque(t, Measurement(t, theta, theta_dot, error_rad=zero, error_dot_rad_s=zero))
+    >>> x, targets, t_s = record_pretraining(simulate, reference, nominal)
+    >>> x.shape, t_s
+    ((4, 3, 5), array([0.   , 0.001, 0.002, 0.003]))
     """
     asmnn_kwargs.pop("weights", None)
     controller = ASMNN(reference, model, record=True, **asmnn_kwargs)
@@ -438,6 +629,27 @@ def pretrain(simulate, reference, model, n_samples: int = DEFAULT_TRAINING_SAMPL
     Returns
     -------
     PretrainResult
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> from flexrobot.sensors import Measurement
+    >>> def simulate(controller):   # a stand-in for a closed loop: 5 control periods on track
+    ...     for k in range(5):
+    ...         t = 1e-3 * k
+    ...         theta, theta_dot, _ = controller.reference.joint(t)
+    ...         zero = np.zeros(3)
+    ...         controller.torque(t, Measurement(t, theta, theta_dot, error_rad=zero, error_dot_rad_s=zero))
+    >>> result = pretrain(simulate, reference, nominal, train={"max_steps": 10})
+    >>> result.weights.shape, result.samples
+    ((5, 3), 4)
     """
     x, targets, _ = record_pretraining(simulate, reference, model, **asmnn_kwargs)
     network = RBFNetwork(N_INPUTS, asmnn_kwargs.get("n_hidden", DEFAULT_HIDDEN_UNITS),

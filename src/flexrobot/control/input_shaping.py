@@ -32,7 +32,22 @@ SHAPERS = ("zv", "zvd")
 
 @dataclass(frozen=True)
 class Shaper:
-    """An impulse sequence: amplitudes (sum 1) and times (s, ascending, the first 0)."""
+    """An impulse sequence: amplitudes (sum 1) and times (s, ascending, the first 0).
+
+    Attributes
+    ----------
+    amplitudes : tuple of float
+        A_i, summing to 1.
+    times_s : tuple of float
+        t_i (s), ascending, the first 0.
+    name : str
+        Shown in the shaped trajectory's name.
+
+    Examples
+    --------
+    >>> Shaper((0.5, 0.5), (0.0, 0.0125), "zv").delay_s   # s
+    0.00625
+    """
 
     amplitudes: tuple
     times_s: tuple
@@ -40,11 +55,31 @@ class Shaper:
 
     @property
     def delay_s(self) -> float:
-        """Mean delay sum A_i t_i (s)."""
+        """Mean delay sum A_i t_i (s).
+
+        Examples
+        --------
+        >>> zero_vibration_shaper(40.0).delay_s   # T_d / 4 of a 40 Hz mode (s)
+        0.00625
+        """
         return float(np.dot(self.amplitudes, self.times_s))
 
     def residual_vibration(self, frequency_hz: float, damping_ratio: float = 0.0) -> float:
-        """V of the module docstring: the residual vibration amplitude relative to an unshaped impulse."""
+        """V of the module docstring: the residual vibration amplitude relative to an unshaped impulse.
+
+        Parameters
+        ----------
+        frequency_hz : float
+            The mode's natural frequency (Hz).
+        damping_ratio : float
+            Its damping ratio zeta, in [0, 1).
+
+        Examples
+        --------
+        >>> zv = zero_vibration_shaper(40.0)
+        >>> round(zv.residual_vibration(40.0), 12), round(zv.residual_vibration(44.0), 3)   # 10 % off: 16 %
+        (0.0, 0.156)
+        """
         w = 2 * np.pi * frequency_hz
         wd = w * np.sqrt(1.0 - damping_ratio**2)
         a, t = np.asarray(self.amplitudes), np.asarray(self.times_s)
@@ -53,7 +88,23 @@ class Shaper:
 
 
 def zero_vibration_shaper(frequency_hz: float, damping_ratio: float = 0.0, kind: str = "zv") -> Shaper:
-    """The ZV or ZVD shaper (module docstring) of a mode of ``frequency_hz`` (Hz) and ``damping_ratio``."""
+    """The ZV or ZVD shaper (module docstring) of a mode.
+
+    Parameters
+    ----------
+    frequency_hz : float
+        The mode's natural frequency (Hz), > 0.
+    damping_ratio : float
+        Its damping ratio zeta, in [0, 1).
+    kind : {"zv", "zvd"}
+        Zero vibration, or zero vibration and derivative (robust to a mistuned frequency).
+
+    Examples
+    --------
+    >>> zvd = zero_vibration_shaper(40.0, 0.02, "zvd")
+    >>> len(zvd.amplitudes), round(zvd.residual_vibration(44.0), 3)   # 10 % off: 2.6 %
+    (3, 0.026)
+    """
     if kind not in SHAPERS:
         raise FlexrobotError(f"input shaper '{kind}': expected one of {', '.join(SHAPERS)}")
     if not (np.isfinite(frequency_hz) and frequency_hz > 0):
@@ -75,7 +126,16 @@ class ShapedTrajectory(Trajectory):
     Parameters
     ----------
     trajectory : Trajectory
+        The reference P_d(t).
     shaper : Shaper
+        The impulse sequence.
+
+    Examples
+    --------
+    >>> from flexrobot.trajectories import smooth_circle
+    >>> shaped = ShapedTrajectory(smooth_circle(), zero_vibration_shaper(40.0))
+    >>> shaped.name, shaped.position(0.0)   # m
+    ('smooth-circle+zv', array([ 0.1,  0. , -0.7]))
     """
 
     def __init__(self, trajectory, shaper: Shaper):
@@ -100,7 +160,24 @@ class ShapedTrajectory(Trajectory):
 
 def first_mode_hz(config, point_m) -> float:
     """The robot's first elastic mode (Hz) at ``point_m`` with its payload, drives held (linearised flexible
-    robot, :func:`flexrobot.linearize`): the mode a shaper of the reference is tuned to."""
+    robot, :func:`flexrobot.linearize`): the mode a shaper of the reference is tuned to.
+
+    Parameters
+    ----------
+    config : RobotConfig
+        The robot (with its payload).
+    point_m : array_like (3,)
+        Platform centre (m).
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> from flexrobot.config import default_config
+    >>> cfg = default_config()
+    >>> coarse = replace(cfg, fem=replace(cfg.fem, elements=1))   # one beam element per link: fast
+    >>> round(first_mode_hz(coarse, (0.1, 0.0, -0.7)))   # Hz (43 with the default 4 elements too)
+    43
+    """
     from ..linearization import linearize
 
     return float(linearize(config, point_m).locked_drive_modes_hz[0])

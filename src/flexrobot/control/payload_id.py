@@ -57,6 +57,15 @@ class PayloadRegressor:
     config : RobotConfig
         The nominal robot (its own payload is ignored): Y is the difference of the rigid model's torques with a
         1 kg payload and without, exact because the dynamics are linear in the payload mass.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> regressor = PayloadRegressor(default_config())
+    >>> theta1 = regressor.unloaded.kin.inverse(np.array([0.1, 0.0, -0.7]))[:, 0]   # rad
+    >>> regressor.torques(theta1, np.zeros(3), np.zeros(3)).round(3)   # at rest: carrying 1 kg (N m/kg)
+    array([-2.021, -1.295, -1.295])
     """
 
     def __init__(self, config):
@@ -67,11 +76,46 @@ class PayloadRegressor:
         self.unit = RigidModel(config.with_load(unit))
 
     def torques(self, theta1, theta1_dot, theta1_ddot) -> np.ndarray:
-        """Y (3,), N m/kg."""
+        """Y (3,), N m/kg.
+
+        Parameters
+        ----------
+        theta1, theta1_dot, theta1_ddot : array_like (3,)
+            Drive angles (rad), rates (rad/s), accelerations (rad/s^2).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> regressor = PayloadRegressor(default_config())
+        >>> theta1 = regressor.unloaded.kin.inverse(np.array([0.1, 0.0, -0.7]))[:, 0]   # rad
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> cfg = default_config()
+        >>> with_2kg = RigidModel(cfg.with_load(2.0 / cfg.total_link_mass_kg))
+        >>> zero = np.zeros(3)
+        >>> tau = RigidModel(cfg).torques(theta1, zero, zero) + 2.0 * regressor.torques(theta1, zero, zero)
+        >>> bool(np.allclose(tau, with_2kg.torques(theta1, zero, zero)))   # linear in the payload mass
+        True
+        """
         return self.unit.torques(theta1, theta1_dot, theta1_ddot) - self.unloaded.torques(theta1, theta1_dot, theta1_ddot)
 
     def mass_matrix(self, theta1) -> np.ndarray:
-        """The payload's reduced inertia per kilogram, J_d^-T J_d^-1 (3, 3), m^2 (kg m^2 per kg)."""
+        """The payload's reduced inertia per kilogram, J_d^-T J_d^-1 (3, 3), m^2 (kg m^2 per kg).
+
+        Parameters
+        ----------
+        theta1 : array_like (3,)
+            Drive angles (rad).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> regressor = PayloadRegressor(default_config())
+        >>> theta1 = regressor.unloaded.kin.inverse(np.array([0.1, 0.0, -0.7]))[:, 0]   # rad
+        >>> regressor.mass_matrix(theta1).diagonal().round(4)   # m^2
+        array([0.1436, 0.1583, 0.1583])
+        """
         return self.unit.mass_matrix(theta1) - self.unloaded.mass_matrix(theta1)
 
 
@@ -80,17 +124,79 @@ class LoadedModel:
 
     torques = base.torques + m Y, mass_matrix = base.mass_matrix + m dM/dm, with m read at every call, so a
     controller holding it follows the estimate.
+
+    Parameters
+    ----------
+    base : NominalModel
+        The model without the payload.
+    regressor : PayloadRegressor
+        Y and dM/dm.
+    estimator : PayloadEstimator
+        Gives ``mass_kg``, the estimate (kg).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> regressor = PayloadRegressor(default_config())
+    >>> theta1 = regressor.unloaded.kin.inverse(np.array([0.1, 0.0, -0.7]))[:, 0]   # rad
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> estimator = PayloadEstimator(None, initial_mass_kg=2.0)   # holds m_hat = 2 kg
+    >>> loaded = LoadedModel(RigidModel(default_config()), regressor, estimator)
+    >>> loaded.torques(theta1, np.zeros(3), np.zeros(3)).round(2)   # N m: the nominal robot with 2 kg
+    array([-18.18, -13.84, -13.84])
     """
 
     def __init__(self, base, regressor: PayloadRegressor, estimator):
         self.base, self.regressor, self.estimator = base, regressor, estimator
 
     def torques(self, theta1, theta1_dot, theta1_ddot) -> np.ndarray:
+        """Drive torques (3,), N m, of the base model plus the estimated payload: tau + m_hat Y.
+
+        Parameters
+        ----------
+        theta1, theta1_dot, theta1_ddot : array_like (3,)
+            Drive angles (rad), rates (rad/s), accelerations (rad/s^2).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> regressor = PayloadRegressor(default_config())
+        >>> theta1 = regressor.unloaded.kin.inverse(np.array([0.1, 0.0, -0.7]))[:, 0]   # rad
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> estimator = PayloadEstimator(None, initial_mass_kg=2.0)   # holds m_hat = 2 kg
+        >>> loaded = LoadedModel(RigidModel(default_config()), regressor, estimator)
+        >>> zero = np.zeros(3)
+        >>> bool(np.allclose(loaded.torques(theta1, zero, zero),
+        ...                  loaded.base.torques(theta1, zero, zero) + 2.0 * regressor.torques(theta1, zero, zero)))
+        True
+        """
         m = self.estimator.mass_kg
         tau = self.base.torques(theta1, theta1_dot, theta1_ddot)
         return tau if m == 0.0 else tau + m * self.regressor.torques(theta1, theta1_dot, theta1_ddot)
 
     def mass_matrix(self, theta1) -> np.ndarray:
+        """Reduced inertia (3, 3), kg m^2, of the base model plus the estimated payload.
+
+        Parameters
+        ----------
+        theta1 : array_like (3,)
+            Drive angles (rad).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> regressor = PayloadRegressor(default_config())
+        >>> theta1 = regressor.unloaded.kin.inverse(np.array([0.1, 0.0, -0.7]))[:, 0]   # rad
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> estimator = PayloadEstimator(None, initial_mass_kg=2.0)   # holds m_hat = 2 kg
+        >>> loaded = LoadedModel(RigidModel(default_config()), regressor, estimator)
+        >>> extra = loaded.mass_matrix(theta1) - loaded.base.mass_matrix(theta1)
+        >>> bool(np.allclose(extra, 2.0 * regressor.mass_matrix(theta1)))   # kg m^2
+        True
+        """
         m = self.estimator.mass_kg
         mass = self.base.mass_matrix(theta1)
         return mass if m == 0.0 else mass + m * self.regressor.mass_matrix(theta1)
@@ -104,6 +210,19 @@ class StatePrediction:
     model : NominalModel
         The robot without the payload.
     regressor : PayloadRegressor
+        Y at the state.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> regressor = PayloadRegressor(default_config())
+    >>> theta1 = regressor.unloaded.kin.inverse(np.array([0.1, 0.0, -0.7]))[:, 0]   # rad
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> prediction = StatePrediction(RigidModel(default_config()), regressor)
+    >>> tau_model, y = prediction(0.0, theta1, np.zeros(3), np.zeros(3))
+    >>> y.round(3)   # N m/kg
+    array([-2.021, -1.295, -1.295])
     """
 
     def __init__(self, model, regressor):
@@ -126,10 +245,29 @@ class ReferencePrediction:
     Parameters
     ----------
     reference : Reference
+        The desired motion.
     tau0 : Tau0Table
         tau_0 and M0 along the reference (the model without the payload).
     regressor_table : Tau0Table
         The same table of the :class:`PayloadRegressor` (Y_d and M_p).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> from flexrobot.control import Tau0Table
+    >>> regressor = PayloadRegressor(default_config())
+    >>> prediction = ReferencePrediction(reference, Tau0Table(reference, nominal), Tau0Table(reference, regressor))
+    >>> theta, theta_dot, theta_ddot = reference.joint(0.0)
+    >>> tau_model, y = prediction(0.0, theta, theta_dot, theta_ddot)   # on the reference: the tables' values
+    >>> bool(np.allclose(tau_model, nominal.torques(theta, theta_dot, theta_ddot)))
+    True
     """
 
     def __init__(self, reference, tau0, regressor_table):
@@ -167,6 +305,17 @@ class PayloadEstimator:
     ----------
     mass_kg : float
         The current estimate m_hat.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> y = np.array([0.0, 0.0, 10.0])   # N m/kg
+    >>> estimator = PayloadEstimator(lambda t_s, theta, theta_dot, theta_ddot: (np.zeros(3), y))
+    >>> held = 3.0 * y   # N m: what a 3 kg payload needs beyond the model
+    >>> for k in range(500):   # 0.5 s of control periods at rest
+    ...     _ = estimator.update(1e-3 * k, np.zeros(3), np.zeros(3), held)
+    >>> round(estimator.mass_kg, 2)   # kg
+    2.99
     """
 
     def __init__(self, prediction, gamma_prediction_1_s: float = DEFAULT_GAMMA_PREDICTION_1_S,
@@ -186,7 +335,19 @@ class PayloadEstimator:
         self.reset()
 
     def reset(self) -> None:
-        """Back to the initial estimate, filters empty."""
+        """Back to the initial estimate, filters empty.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> y = np.array([0.0, 0.0, 10.0])   # N m/kg
+        >>> estimator = PayloadEstimator(lambda t_s, theta, theta_dot, theta_ddot: (np.zeros(3), y))
+        >>> held = 3.0 * y   # N m: what a 3 kg payload needs beyond the model
+        >>> _ = [estimator.update(1e-3 * k, np.zeros(3), np.zeros(3), held) for k in range(10)]
+        >>> estimator.reset()
+        >>> estimator.mass_kg
+        0.0
+        """
         self.mass_kg = self.initial_mass_kg
         self._last = None
         self._r_f = None
@@ -194,7 +355,29 @@ class PayloadEstimator:
 
     def prediction_sample(self, t_s, theta, theta_dot, tau_held):
         """(dt, r, y) of the hold interval ending at ``t_s`` (None at the first call): the torque held over it,
-        ``tau_held``, minus the model's torque, and the regressor, at the interval's mean state."""
+        ``tau_held``, minus the model's torque, and the regressor, at the interval's mean state.
+
+        Parameters
+        ----------
+        t_s : float
+            End of the interval (s).
+        theta, theta_dot : array_like (3,)
+            Measured drive angles (rad) and rates (rad/s) at ``t_s``.
+        tau_held : array_like (3,) or None
+            The torque applied over the interval (N m).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> y = np.array([0.0, 0.0, 10.0])   # N m/kg
+        >>> estimator = PayloadEstimator(lambda t_s, theta, theta_dot, theta_ddot: (np.zeros(3), y))
+        >>> held = 3.0 * y   # N m: what a 3 kg payload needs beyond the model
+        >>> estimator.prediction_sample(0.0, np.zeros(3), np.zeros(3), held) is None   # no interval yet
+        True
+        >>> dt, r, y = estimator.prediction_sample(0.001, np.zeros(3), np.zeros(3), held)
+        >>> round(dt, 6), r   # s; N m
+        (0.001, array([ 0.,  0., 30.]))
+        """
         last, self._last = self._last, (float(t_s), np.array(theta, float), np.array(theta_dot, float))
         if last is None or tau_held is None or t_s <= last[0]:
             return None
@@ -219,6 +402,15 @@ class PayloadEstimator:
             Y_d at ``t_s`` (tracking term; needs ``s``).
         s : (3,), optional
             The controller's sliding variable (rad/s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> y = np.array([0.0, 0.0, 10.0])   # N m/kg
+        >>> estimator = PayloadEstimator(lambda t_s, theta, theta_dot, theta_ddot: (np.zeros(3), y))
+        >>> held = 3.0 * y   # N m: what a 3 kg payload needs beyond the model
+        >>> [round(estimator.update(1e-3 * k, np.zeros(3), np.zeros(3), held), 4) for k in range(4)]   # kg
+        [0.0, 0.0, 0.0015, 0.0044]
         """
         sample = self.prediction_sample(t_s, theta, theta_dot, tau_held)
         if sample is None:

@@ -54,10 +54,26 @@ def platform_held_equilibrium(model: RobotModel, p_m, q0, v_rigid=None, a_rigid=
         Coordinates' velocity and acceleration of the rigid motion (elastic parts zero); zero if None.
     tol : float
         Newton tolerance on the step of q.
+    max_iter : int
+        Newton steps before a SimulationError.
 
     Returns
     -------
     q : (n,) coordinates, tau : (3,) drive torques (N m), lambda : (m,) closure multipliers.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.kinematics import Kinematics
+    >>> model = RobotModel.from_config(default_config())
+    >>> p = np.array([0.1, 0.0, -0.7])
+    >>> theta = Kinematics(default_config()).inverse(p)
+    >>> q, tau, lam = platform_held_equilibrium(model, p, model.rigid_coordinates(theta, p))
+    >>> tau.round(2), q[model.platform_slice]   # N m; the platform stays where it is held (m)
+    (array([-14.14, -11.25, -11.25]), array([ 0.1,  0. , -0.7]))
+    >>> ((q[model.drive_indices] - theta[:, 0]) * 1e3).round(3)   # the drives' offsets for the sag (mrad)
+    array([-0.063, -0.004, -0.004])
     """
     n, nk = model.n_coordinates, model.n_closure
     zero = np.zeros(n)
@@ -113,6 +129,17 @@ class DeflectionCompensation:
     Attributes
     ----------
     times_s : (N,) grid; offsets_rad : (2, N, 3) the offsets at mass 0 and ``reference_mass_kg``.
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.trajectories import smooth_circle
+    >>> cfg = default_config()
+    >>> coarse = replace(cfg, fem=replace(cfg.fem, elements=1))   # one beam element per link: fast
+    >>> compensation = DeflectionCompensation(coarse, smooth_circle(), 0.05)
+    >>> compensation.times_s   # s
+    array([0.   , 0.025, 0.05 , 0.075])
     """
 
     def __init__(self, config, trajectory, t_end_s: float, reference_mass_kg: float = 54.0,
@@ -150,7 +177,26 @@ class DeflectionCompensation:
 
     def offset(self, t_s: float, mass_kg: float):
         """Offset of the drive angles, rates, accelerations (each (3,); rad, rad/s, rad/s^2) at ``t_s`` for a
-        payload of ``mass_kg``."""
+        payload of ``mass_kg``.
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s); after ``t_end_s`` the last offset is held (rates and accelerations 0).
+        mass_kg : float
+            Payload mass (kg), interpolated linearly between the two solves.
+
+        Examples
+        --------
+        >>> from dataclasses import replace
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.trajectories import smooth_circle
+        >>> cfg = default_config()
+        >>> coarse = replace(cfg, fem=replace(cfg.fem, elements=1))   # one beam element per link: fast
+        >>> compensation = DeflectionCompensation(coarse, smooth_circle(), 0.05)
+        >>> (compensation.offset(0.0, 10.8)[0] * 1e3).round(3)   # mrad: the sag of 5x the links' mass
+        array([-0.299, -0.089, -0.089])
+        """
         t = min(max(float(t_s), 0.0), self.t_end_s)
         w = float(mass_kg) / self.reference_mass_kg
         held = float(t_s) > self.t_end_s or float(t_s) < 0.0
@@ -176,9 +222,26 @@ class CompensatedReference:
     Parameters
     ----------
     reference : Reference
+        The desired motion (rigid IK).
     compensation : DeflectionCompensation
+        The offsets along its trajectory.
     payload : callable
         ``payload() -> float`` kg.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from dataclasses import replace
+    >>> coarse = replace(default_config(), fem=replace(default_config().fem, elements=1))
+    >>> compensation = DeflectionCompensation(coarse, paper_circle(), 0.05)
+    >>> compensated = CompensatedReference(reference, compensation, lambda: 10.8)   # a 10.8 kg payload
+    >>> compensated.task(0.0)[0], compensated.kinematics is reference.kinematics   # the target is unchanged
+    (array([ 0.1,  0. , -0.7]), True)
     """
 
     def __init__(self, reference, compensation: DeflectionCompensation, payload):
@@ -186,12 +249,78 @@ class CompensatedReference:
         self.kinematics, self.trajectory = reference.kinematics, reference.trajectory
 
     def joint(self, t_s: float):
-        """Compensated drive angles, rates, accelerations (each (3,)) at ``t_s``."""
+        """Compensated drive angles, rates, accelerations (each (3,), rad, rad/s, rad/s^2).
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from dataclasses import replace
+        >>> coarse = replace(default_config(), fem=replace(default_config().fem, elements=1))
+        >>> compensation = DeflectionCompensation(coarse, paper_circle(), 0.05)
+        >>> compensated = CompensatedReference(reference, compensation, lambda: 10.8)   # a 10.8 kg payload
+        >>> offset = compensated.joint(0.0)[0] - reference.joint(0.0)[0]
+        >>> bool(np.allclose(offset, compensation.offset(0.0, 10.8)[0]))   # rad
+        True
+        """
         offset = self.compensation.offset(t_s, self.payload())
         return tuple(b + o for b, o in zip(self.base.joint(t_s), offset))
 
     def task(self, t_s: float):
+        """The base reference's platform centre, velocity, acceleration (m, m/s, m/s^2).
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from dataclasses import replace
+        >>> coarse = replace(default_config(), fem=replace(default_config().fem, elements=1))
+        >>> compensation = DeflectionCompensation(coarse, paper_circle(), 0.05)
+        >>> compensated = CompensatedReference(reference, compensation, lambda: 10.8)   # a 10.8 kg payload
+        >>> bool(np.array_equal(compensated.task(0.01)[1], reference.task(0.01)[1]))
+        True
+        """
         return self.base.task(t_s)
 
     def drive_jacobian(self, t_s: float) -> np.ndarray:
+        """The base reference's d(theta_1)/dP (3, 3), rad/m.
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from dataclasses import replace
+        >>> coarse = replace(default_config(), fem=replace(default_config().fem, elements=1))
+        >>> compensation = DeflectionCompensation(coarse, paper_circle(), 0.05)
+        >>> compensated = CompensatedReference(reference, compensation, lambda: 10.8)   # a 10.8 kg payload
+        >>> bool(np.array_equal(compensated.drive_jacobian(0.0), reference.drive_jacobian(0.0)))
+        True
+        """
         return self.base.drive_jacobian(t_s)

@@ -46,7 +46,29 @@ LIGHT_DAMPING = 0.3
 
 
 def strain_rows(lin, link) -> np.ndarray:
-    """The root strains (6,) as rows on the linearised robot's minimal coordinates z (6, n_z)."""
+    """The root strains (6,) as rows on the linearised robot's minimal coordinates z (6, n_z).
+
+    Parameters
+    ----------
+    lin : LinearizedRobot
+        The linearised robot (:func:`flexrobot.linearize`).
+    link : FlexibleLinkModel
+        The driven link (gives the gauges' strain matrix).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dataclasses import replace
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.linearization import linearize
+    >>> from flexrobot.system import RobotModel
+    >>> cfg = default_config()
+    >>> coarse = replace(cfg, fem=replace(cfg.fem, elements=1))   # one beam element per link: fast
+    >>> lin = linearize(coarse, (0.1, 0.0, -0.7))
+    >>> link = RobotModel.from_config(coarse).link
+    >>> strain_rows(lin, link).shape   # two strains per link on 3 drives + 3 x 6 elastic coordinates
+    (6, 21)
+    """
     s = root_strain_matrix(link)
     ne = s.shape[1]
     nz = lin.mass.shape[0]
@@ -57,7 +79,30 @@ def strain_rows(lin, link) -> np.ndarray:
 
 
 def servo_closed_loop(lin, kp_Nm_rad, kd_Nm_s_rad) -> np.ndarray:
-    """A of the linearised robot with the drive PD tau = -K_P theta - K_D theta_dot closed (deviations)."""
+    """A of the linearised robot with the drive PD tau = -K_P theta - K_D theta_dot closed (deviations).
+
+    Parameters
+    ----------
+    lin : LinearizedRobot
+        The linearised robot.
+    kp_Nm_rad, kd_Nm_s_rad : float or array_like (3,)
+        The servo's stiffness (N m/rad) and damping (N m s/rad).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dataclasses import replace
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.linearization import linearize
+    >>> from flexrobot.system import RobotModel
+    >>> cfg = default_config()
+    >>> coarse = replace(cfg, fem=replace(cfg.fem, elements=1))   # one beam element per link: fast
+    >>> lin = linearize(coarse, (0.1, 0.0, -0.7))
+    >>> link = RobotModel.from_config(coarse).link
+    >>> a = servo_closed_loop(lin, 6000.0, 130.0)
+    >>> a.shape, bool(np.linalg.eigvals(a).real.max() < 0.0)   # the servo alone is stable
+    ((42, 42), True)
+    """
     nz = lin.mass.shape[0]
     c_pos = np.zeros((3, 2 * nz))
     c_pos[:, :3] = np.eye(3)
@@ -67,7 +112,21 @@ def servo_closed_loop(lin, kp_Nm_rad, kd_Nm_s_rad) -> np.ndarray:
 
 
 def elastic_modes(a: np.ndarray, min_hz: float = 2.0):
-    """Eigenvalues (upper half-plane, above ``min_hz``) by frequency, with right and left eigenvectors."""
+    """Eigenvalues (upper half-plane, above ``min_hz``) by frequency, with right and left eigenvectors.
+
+    Parameters
+    ----------
+    a : ndarray (N, N)
+        A state matrix.
+    min_hz : float
+        Lowest frequency kept (Hz).
+
+    Examples
+    --------
+    >>> s, right, left = elastic_modes(np.array([[0.0, 1.0], [-(2 * np.pi * 10.0) ** 2, 0.0]]))
+    >>> round(float(s[0].imag / (2 * np.pi)), 6), bool(np.isclose(left[0] @ right[:, 0], 1.0))   # 10 Hz
+    (10.0, True)
+    """
     s, right = np.linalg.eig(a)
     left = np.linalg.inv(right)  # rows: left eigenvectors with psi^H phi = 1 (as rows of V^-1)
     keep = np.nonzero((s.imag > 2 * np.pi * min_hz))[0]
@@ -76,7 +135,22 @@ def elastic_modes(a: np.ndarray, min_hz: float = 2.0):
 
 
 def damping_ratios(a: np.ndarray, min_hz: float = 2.0):
-    """(frequency Hz, damping ratio) of the oscillatory modes of ``a`` above ``min_hz``, by frequency."""
+    """(frequency Hz, damping ratio) of the oscillatory modes of ``a`` above ``min_hz``, by frequency.
+
+    Parameters
+    ----------
+    a : ndarray (N, N)
+        A state matrix.
+    min_hz : float
+        Lowest frequency kept (Hz).
+
+    Examples
+    --------
+    >>> w, zeta = 2 * np.pi * 10.0, 0.05
+    >>> f, z = damping_ratios(np.array([[0.0, 1.0], [-w * w, -2 * zeta * w]]))
+    >>> f.round(6), z.round(6)   # Hz; 1
+    (array([10.]), array([0.05]))
+    """
     s, _, _ = elastic_modes(a, min_hz)
     return np.abs(s) / (2 * np.pi), -s.real / np.abs(s)
 
@@ -96,12 +170,29 @@ def design_strain_damping(lin, link, kp_Nm_rad, kd_Nm_s_rad, mode=None, gain: fl
         Which oscillatory mode (index by frequency, above 2 Hz) to damp; default the least damped one below
         :data:`MAX_TARGET_HZ`.
     gain : float, optional
-        g; default: ``margin`` times the largest of 1, 2, 4, ... (times a unit scale) with every closed-loop
-        eigenvalue stable.
+        g; default: ``margin`` times the gain of a geometric sequence (times a unit scale) with the best damping
+        near the target's frequency while every closed-loop eigenvalue is stable.
+    margin : float
+        That factor (module docstring: 1/2).
 
     Returns
     -------
-    K : (3, 6), closed-loop A (the servo and the damping), the servo-only A.
+    K : (3, 6), closed-loop A (the servo and the damping), the servo-only A, the index of the damped mode.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from dataclasses import replace
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.linearization import linearize
+    >>> from flexrobot.system import RobotModel
+    >>> cfg = default_config()
+    >>> coarse = replace(cfg, fem=replace(cfg.fem, elements=1))   # one beam element per link: fast
+    >>> lin = linearize(coarse, (0.1, 0.0, -0.7))
+    >>> link = RobotModel.from_config(coarse).link
+    >>> k, a_closed, a_servo, mode = design_strain_damping(lin, link, 6000.0, 130.0, mode="first")
+    >>> k.shape, bool(np.linalg.eigvals(a_closed).real.max() < 0.0)   # N m s per unit strain; still stable
+    ((3, 6), True)
     """
     a_servo = servo_closed_loop(lin, kp_Nm_rad, kd_Nm_s_rad)
     nz = lin.mass.shape[0]
@@ -151,7 +242,21 @@ def design_strain_damping(lin, link, kp_Nm_rad, kd_Nm_s_rad, mode=None, gain: fl
 
 
 class StrainRateDamping:
-    """tau_damp = -K eps_dot (N m) from the measured strain rates (6,), or zero without gauges."""
+    """tau_damp = -K eps_dot (N m) from the measured strain rates (6,), or zero without gauges.
+
+    Parameters
+    ----------
+    gain_matrix : array_like (3, 6)
+        K (N m s per unit strain).
+
+    Examples
+    --------
+    >>> from flexrobot.sensors import Measurement
+    >>> damping = StrainRateDamping(np.ones((3, 6)))
+    >>> m = Measurement(0.0, np.zeros(3), np.zeros(3), strain_rate_1_s=np.full(6, 1e-3))
+    >>> damping.torque(m)   # N m
+    array([-0.006, -0.006, -0.006])
+    """
 
     def __init__(self, gain_matrix):
         self.K = np.asarray(gain_matrix, dtype=float)
@@ -159,6 +264,19 @@ class StrainRateDamping:
             raise FlexrobotError(f"strain damping gain: expected a 3 x 6 matrix, got {self.K.shape}")
 
     def torque(self, measurement) -> np.ndarray:
+        """-K eps_dot (3,), N m; zero if the measurement has no strain rates.
+
+        Parameters
+        ----------
+        measurement : Measurement
+            Its ``strain_rate_1_s`` (6,), formed by the sensors.
+
+        Examples
+        --------
+        >>> from flexrobot.sensors import Measurement
+        >>> StrainRateDamping(np.ones((3, 6))).torque(Measurement(0.0, np.zeros(3), np.zeros(3)))   # no gauges
+        array([0., 0., 0.])
+        """
         rate = measurement.strain_rate_1_s
         if rate is None:
             return np.zeros(3)

@@ -17,12 +17,6 @@ import flexrobot
 #: Modules being rewritten on other branches this session; each is documented when it lands on main, and
 #: this tuple is emptied then. A module here is skipped with everything under it ("a.b" covers "a.b.c").
 NOT_YET_DOCUMENTED = (
-    "flexrobot.system",
-    "flexrobot.integrators",
-    "flexrobot.stepper",
-    "flexrobot.dynamics",
-    "flexrobot.inverse_dynamics",
-    "flexrobot.control",
     "flexrobot.experiments.control",
     "flexrobot.experiments.vibration_control",
     "flexrobot.experiments.vibration",

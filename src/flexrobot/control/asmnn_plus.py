@@ -64,6 +64,26 @@ class ASMNNPlus(ASMNN):
     estimator : PayloadEstimator or None
     payload_log : list of float
         The payload estimate (kg) at every call (in the results' time series as ``payload_estimate_kg``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.control import Reference
+    >>> from flexrobot.kinematics import Kinematics
+    >>> from flexrobot.trajectories import paper_circle
+    >>> reference = Reference(Kinematics(default_config()), paper_circle())
+    >>> from flexrobot.inverse_dynamics import RigidModel
+    >>> nominal = RigidModel(default_config())
+    >>> from flexrobot.sensors import Measurement
+    >>> theta, theta_dot, _ = reference.joint(0.0)
+    >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+    >>> from flexrobot.control import Tau0Table
+    >>> from flexrobot.control.payload_id import PayloadRegressor
+    >>> regressor = Tau0Table(reference, PayloadRegressor(default_config()))
+    >>> plus = ASMNNPlus(reference, nominal, regressor=regressor)   # identification, no compensation
+    >>> plus.payload_kg(), plus.estimator.mass_range_kg   # kg
+    (0.0, (0.0, 108.0))
     """
 
     name = "asmnn-plus"
@@ -88,12 +108,57 @@ class ASMNNPlus(ASMNN):
         self.reset()
 
     def payload_kg(self) -> float:
-        """The payload the controller uses now (kg): identified, known, or 0."""
+        """The payload the controller uses now (kg): identified, known, or 0.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> from flexrobot.control import Tau0Table
+        >>> from flexrobot.control.payload_id import PayloadRegressor
+        >>> regressor = Tau0Table(reference, PayloadRegressor(default_config()))
+        >>> plus = ASMNNPlus(reference, nominal, regressor=regressor)   # identification, no compensation
+        >>> ASMNNPlus(reference, nominal, payload_kg=5.4).payload_kg()   # a known payload (kg)
+        5.4
+        """
         if self.estimator is not None:
             return self.estimator.mass_kg
         return 0.0 if self.known_payload_kg is None else float(self.known_payload_kg)
 
     def reset(self) -> None:
+        """Back to the initial weights and payload estimate; clear the logs.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> from flexrobot.control import Tau0Table
+        >>> from flexrobot.control.payload_id import PayloadRegressor
+        >>> regressor = Tau0Table(reference, PayloadRegressor(default_config()))
+        >>> plus = ASMNNPlus(reference, nominal, regressor=regressor)   # identification, no compensation
+        >>> _ = plus.torque(0.0, on_track)
+        >>> plus.reset()
+        >>> plus.payload_log
+        []
+        """
         super().reset()
         if getattr(self, "estimator", None) is not None:
             self.estimator.reset()
@@ -102,14 +167,81 @@ class ASMNNPlus(ASMNN):
         self.payload_log = []
 
     def compensation(self, t_s, dt_s, e, e_dot, s) -> np.ndarray:
-        """The network's tau_d (kept: the estimator's prediction is the nominal model plus the network)."""
+        """The network's tau_d (kept: the estimator's prediction is the nominal model plus the network).
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+        dt_s : float
+            Time since the previous call (s).
+        e, e_dot : ndarray (3,)
+            Tracking error (rad) and its rate (rad/s).
+        s : ndarray (3,)
+            Sliding variable (rad/s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> from flexrobot.control import Tau0Table
+        >>> from flexrobot.control.payload_id import PayloadRegressor
+        >>> regressor = Tau0Table(reference, PayloadRegressor(default_config()))
+        >>> plus = ASMNNPlus(reference, nominal, regressor=regressor)   # identification, no compensation
+        >>> plus.compensation(0.0, 0.0, np.zeros(3), np.zeros(3), np.zeros(3))   # zero weights (N m)
+        array([0., 0., 0.])
+        """
         self._tau_d = super().compensation(t_s, dt_s, e, e_dot, s)
         return self._tau_d
 
     def payload_from_sag(self, t_s: float, measurement) -> float | None:
         """The payload (kg) from the platform's elastic sag at rest (least squares on the drive-space sag):
         with the drives at the rigid IK, J (P - P_d) = -(offset_0 + m d), d the compensation's offset per kg
-        (linear in the mass); None without a platform measurement or a compensation."""
+        (linear in the mass); None without a platform measurement or a compensation.
+
+        Parameters
+        ----------
+        t_s : float
+            Time of the measurement (s).
+        measurement : Measurement
+            Its drive angles (rad) and platform centre (m).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> from flexrobot.control import Tau0Table
+        >>> from flexrobot.control.payload_id import PayloadRegressor
+        >>> regressor = Tau0Table(reference, PayloadRegressor(default_config()))
+        >>> plus = ASMNNPlus(reference, nominal, regressor=regressor)   # identification, no compensation
+        >>> from dataclasses import replace
+        >>> from flexrobot.control.deflection import DeflectionCompensation
+        >>> coarse = replace(default_config(), fem=replace(default_config().fem, elements=1))
+        >>> compensation = DeflectionCompensation(coarse, paper_circle(), 0.05)
+        >>> plus = ASMNNPlus(reference, nominal, regressor=regressor, compensation=compensation)
+        >>> sag = np.linalg.solve(reference.drive_jacobian(0.0), compensation.offset(0.0, 10.8)[0])   # m
+        >>> at_rest = Measurement(0.0, theta, theta_dot, platform_m=reference.task(0.0)[0] - sag)
+        >>> round(plus.payload_from_sag(0.0, at_rest), 6)   # kg: the payload that sags the platform so
+        10.8
+        """
         comp = getattr(self.reference, "compensation", None)
         if comp is None or measurement.platform_m is None:
             return None
@@ -121,7 +253,35 @@ class ASMNNPlus(ASMNN):
         return float(-(sag + off0) @ per_kg / (per_kg @ per_kg))
 
     def torque(self, t_s: float, measurement) -> np.ndarray:
-        """Drive torques (3,), N m."""
+        """Drive torques (3,), N m: the ASMNN's, plus m_hat Y_d and the strain-rate damping.
+
+        Parameters
+        ----------
+        t_s : float
+            Time of the sample (s).
+        measurement : Measurement
+            The tracking error, drive angles and rates (and the platform and strain rates if measured).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> from flexrobot.control import Tau0Table
+        >>> from flexrobot.control.payload_id import PayloadRegressor
+        >>> regressor = Tau0Table(reference, PayloadRegressor(default_config()))
+        >>> plus = ASMNNPlus(reference, nominal, regressor=regressor)   # identification, no compensation
+        >>> bool(np.allclose(plus.torque(0.0, on_track), plus.tau0(0.0)))   # on track, no payload yet: tau_0
+        True
+        """
         if self.estimator is not None and self._tau_held is None and self.initial_from_sag:
             m0 = self.payload_from_sag(t_s, measurement)
             if m0 is not None:
@@ -141,5 +301,27 @@ class ASMNNPlus(ASMNN):
         return tau
 
     def outputs(self) -> dict:
-        """What the controller adds to the time series at the last call: the payload estimate (kg)."""
+        """What the controller adds to the time series at the last call: the payload estimate (kg).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> nominal = RigidModel(default_config())
+        >>> from flexrobot.sensors import Measurement
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> on_track = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+        >>> from flexrobot.control import Tau0Table
+        >>> from flexrobot.control.payload_id import PayloadRegressor
+        >>> regressor = Tau0Table(reference, PayloadRegressor(default_config()))
+        >>> plus = ASMNNPlus(reference, nominal, regressor=regressor)   # identification, no compensation
+        >>> _ = plus.torque(0.0, on_track)
+        >>> plus.outputs()
+        {'payload_estimate_kg': 0.0}
+        """
         return {"payload_estimate_kg": self.payload_log[-1] if self.payload_log else float("nan")}

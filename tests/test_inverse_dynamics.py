@@ -90,3 +90,45 @@ def test_batch_feedforward_table_and_pretraining_targets_equal_the_per_sample_on
     _, y_batch = pretraining_samples(log, model)
     _, y_single = pretraining_samples(log, per_sample)
     assert np.abs(y_batch - y_single).max() < 1e-12 * np.abs(y_single).max()
+
+
+def _numpy_drive_dynamics(kin, model, theta1, theta1_dot):
+    """The nominal model as it was computed before the compiled kernel (per sample, numpy and the Python
+    kinematics): the reference of the test below, nowhere else."""
+    p = kin.platform_position(theta1)
+    theta = kin.inverse(p, check=False)
+    a_inv = kin.chain_jacobians(theta)
+    j_inv = np.linalg.inv(a_inv[:, 0, :])
+    p_dot = j_inv @ theta1_dot
+    theta_dot = np.einsum("ijk,k->ij", a_inv, p_dot)
+    mass, force = model.mass_matrix_and_forces(model.rigid_coordinates(theta, p), model.rigid_coordinates(theta_dot, p_dot))
+    m_x, h_x, b = model.platform.mass_kg * np.eye(3), -model.platform.mass_kg * model.gravity, np.zeros(3)
+    for i, chain in enumerate(kin.chains):
+        s = slice(i * model.n_chain, i * model.n_chain + 3)
+        vp = chain.tip_velocity_product(theta[i], theta_dot[i])
+        m_x = m_x + a_inv[i].T @ mass[s, s] @ a_inv[i]
+        h_x = h_x + a_inv[i].T @ (-mass[s, s] @ (a_inv[i] @ vp) - force[s])
+        b[i] = a_inv[i, 0] @ vp
+    return j_inv.T @ m_x @ j_inv, j_inv.T @ (m_x @ (j_inv @ b) + h_x)
+
+
+def test_compiled_nominal_model_equals_the_numpy_per_sample_computation(samples):
+    th, thd, thdd, _ = samples
+    model = RigidModel(CFG)
+    for a, b, c in zip(th[::6], thd[::6], thdd[::6]):
+        m_ref, h_ref = _numpy_drive_dynamics(model.kin, model.model, a, b)
+        m_d, h_d = model.drive_dynamics(a, b)
+        np.testing.assert_allclose(m_d, m_ref, rtol=0, atol=1e-12 * np.abs(m_ref).max())
+        np.testing.assert_allclose(h_d, h_ref, rtol=0, atol=1e-12 * np.abs(h_ref).max())
+        np.testing.assert_allclose(model.torques(a, b, c), m_ref @ c + h_ref, rtol=0, atol=1e-12 * np.abs(h_ref).max())
+
+
+def test_compiled_nominal_model_names_an_unreachable_drive_state():
+    model = RigidModel(CFG)
+    with pytest.raises(WorkspaceError):
+        model.torques(np.array([1.4, 1.4, 1.4]), np.zeros(3), np.zeros(3))
+    with pytest.raises(WorkspaceError):
+        model.torques_batch(np.array([[0.2, 0.3, 0.3], [1.4, 1.4, 1.4]]), np.zeros((2, 3)), np.zeros((2, 3)))
+    theta = model.kin.inverse([0.1, 0.0, -0.7])[:, 0]  # and it recovers after a refused state
+    np.testing.assert_allclose(model.platform_positions(theta[None])[0], [0.1, 0.0, -0.7], atol=1e-12)
+    assert np.isfinite(model.torques(theta, np.zeros(3), np.zeros(3))).all()

@@ -14,6 +14,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from .envelope import Envelope
 from .errors import SimulationError
@@ -285,9 +286,8 @@ class PrescribedDriveRun:
         constraint_errors(model.kernel_data[:12], np.ascontiguousarray(q), cerr)
         extra = {"constraint_error_m": cerr}
         chains = chains_from_config(model.config)
-        rows = [elastic_outputs(model, chains, qk) for qk in q]
-        for key in rows[0] if rows else ():
-            extra[key] = np.array([r[key] for r in rows])
+        if len(q):
+            extra.update(elastic_outputs(model, chains, q))
         pd = self.drive.platform_m[:every * len(q):every]
         return Results(t, self.system.drive_torques(lam.T).T.reshape(-1, 3), q[:, model.platform_slice].copy(), pd,
                        info=info, extra=extra, states=reduced_states(model, t, q), config_toml=model.config.to_toml())
@@ -313,33 +313,66 @@ class PrescribedDriveRun:
         }
 
 
+#: Names (unit suffixes) of :func:`elastic_outputs`, in the order of :func:`elastic_outputs_kernel`'s columns.
+ELASTIC_OUTPUTS = tuple([name for i in (1, 2, 3) for name in
+                         (f"tip_deflection{i}_m", *(f"tip_deflection{i}_{axis}_m" for axis in "xyz"))]
+                        + [f"platform_alpha{j}_rad" for j in (1, 2, 3)])
+
+
+@njit(cache=True)
+def elastic_outputs_kernel(qs, tip_disp, n_chain, axes, rotation_start, out):
+    """The columns of :data:`ELASTIC_OUTPUTS` (N, 15) for coordinates ``qs`` (N, n): per chain the norm and the
+    global components of the driven link's tip deflection, then the platform's Cardan angles (see
+    :func:`elastic_outputs`). tip_disp (3, n_e): the tip displacement per elastic coordinate; axes (3, 3, 3):
+    per chain u_i, t_i, z."""
+    ne = tip_disp.shape[1]
+    for k in range(qs.shape[0]):
+        q = qs[k]
+        for i in range(3):
+            o = i * n_chain
+            lx, ly, lz = 0.0, 0.0, 0.0
+            for c in range(ne):
+                lx += tip_disp[0, c] * q[o + 3 + c]
+                ly += tip_disp[1, c] * q[o + 3 + c]
+                lz += tip_disp[2, c] * q[o + 3 + c]
+            beta, th3 = q[o] + q[o + 1], q[o + 2]
+            cb, sb, c3, s3 = np.cos(beta), np.sin(beta), np.cos(th3), np.sin(th3)
+            out[k, 4 * i] = np.sqrt(lx * lx + ly * ly + lz * lz)
+            for j in range(3):  # the chain's frame, as Chain.directions / driven_frame: d, e2 x d, e2
+                u, t, z = axes[i, 0], axes[i, 1], axes[i, 2]
+                e2_j = cb * u[j] - sb * z[j]
+                d_j = c3 * (-sb * u[j] - cb * z[j]) + s3 * t[j]
+                j1, j2 = (j + 1) % 3, (j + 2) % 3
+                e2_1, e2_2 = cb * u[j1] - sb * z[j1], cb * u[j2] - sb * z[j2]
+                d_1 = c3 * (-sb * u[j1] - cb * z[j1]) + s3 * t[j1]
+                d_2 = c3 * (-sb * u[j2] - cb * z[j2]) + s3 * t[j2]
+                out[k, 4 * i + 1 + j] = lx * d_j + ly * (e2_1 * d_2 - e2_2 * d_1) + lz * e2_j
+        for j in range(3):
+            out[k, 12 + j] = q[rotation_start + j]
+
+
 def elastic_outputs(model, chains, q) -> dict:
     """The per-sample outputs of the elastic motion at coordinates ``q``: each driven link's tip deflection,
     its norm ``tip_deflection{i}_m`` and its components along the global axes ``tip_deflection{i}_{x,y,z}_m``
     (m, the floating-frame displacement rotated by the link's frame, :meth:`Chain.driven_frame`), and the
     platform's Cardan angles ``platform_alpha{1,2,3}_rad`` (rad; the small rotations of Eq. 8's Delta P, zero
-    for the rigid IK). ``chains``: :func:`~flexrobot.chain.chains_from_config` of the model's robot."""
-    local = model.tip_deflection(q)
-    nc = model.n_chain
-    theta = q[: 3 * nc].reshape(3, nc)[:, :3]
-    u = np.array([c.u for c in chains])
-    t = np.array([c.t for c in chains])
-    z = np.array([c.z for c in chains])
-    beta = (theta[:, 0] + theta[:, 1])[:, None]
-    th3 = theta[:, 2:3]
-    e2 = np.cos(beta) * u - np.sin(beta) * z  # the chains' frames, as Chain.directions / driven_frame
-    n0 = -np.sin(beta) * u - np.cos(beta) * z
-    d = np.cos(th3) * n0 + np.sin(th3) * t
-    tip = local[:, 0:1] * d + local[:, 1:2] * np.cross(e2, d) + local[:, 2:3] * e2
-    norms = np.linalg.norm(local, axis=1)
-    out = {}
-    for i in range(3):
-        out[f"tip_deflection{i + 1}_m"] = float(norms[i])
-        for j, axis in enumerate("xyz"):
-            out[f"tip_deflection{i + 1}_{axis}_m"] = float(tip[i, j])
-    for j, a in enumerate(q[model.rotation_slice]):
-        out[f"platform_alpha{j + 1}_rad"] = float(a)
-    return out
+    for the rigid IK). ``chains``: :func:`~flexrobot.chain.chains_from_config` of the model's robot; ``q`` (n,)
+    or (N, n): then every value is an array (N,)."""
+    qs = np.ascontiguousarray(q, dtype=float)
+    out = np.empty((len(qs) if qs.ndim == 2 else 1, len(ELASTIC_OUTPUTS)))
+    elastic_outputs_kernel(qs.reshape(-1, model.n_coordinates), _tip_disp(model), model.n_chain, _axes(chains),
+                           model.rotation_slice.start, out)
+    if qs.ndim == 2:
+        return {key: out[:, j].copy() for j, key in enumerate(ELASTIC_OUTPUTS)}
+    return dict(zip(ELASTIC_OUTPUTS, out[0].tolist()))
+
+
+def _tip_disp(model) -> np.ndarray:
+    return np.ascontiguousarray(model.link.tip_disp if model.n_elastic else np.zeros((3, 0)), dtype=float)
+
+
+def _axes(chains) -> np.ndarray:
+    return np.ascontiguousarray([[c.u, c.t, c.z] for c in chains], dtype=float)
 
 
 def reduced_states(model, t_s, q) -> dict:
@@ -420,6 +453,8 @@ class RobotPlant:
         self.chains = chains_from_config(config)
         self.system = ConstrainedSystem(self.model)
         self._strain_rows = strain_output(self.model) if self.model.n_elastic else None
+        self._tip_disp, self._axes = _tip_disp(self.model), _axes(self.chains)
+        self._outputs = np.empty((1, len(ELASTIC_OUTPUTS)))
         self.reset(p0)
 
     def reset(self, p0_m) -> None:
@@ -460,8 +495,11 @@ class RobotPlant:
     def outputs(self) -> dict:
         """What the results log besides the measurement: tip deflections (m), the platform's rotation (rad) and the
         links' strain energy (J), see :func:`elastic_outputs`."""
-        out = elastic_outputs(self.model, self.chains, self.state.q)
-        out["strain_energy_J"] = float(self.energy()["strain_J"])
+        elastic_outputs_kernel(self.state.q[None], self._tip_disp, self.model.n_chain, self._axes,
+                               self.model.rotation_slice.start, self._outputs)
+        out = dict(zip(ELASTIC_OUTPUTS, self._outputs[0].tolist()))
+        q, link = self.state.q, self.model.link
+        out["strain_energy_J"] = float(sum(link.strain_energy_J(q[s]) for s in self.model.elastic_slices()))
         return out
 
     def snapshot(self) -> np.ndarray:

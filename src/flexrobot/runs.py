@@ -575,7 +575,9 @@ class Run:
         'rigid'
         """
         if self.spec.feedforward == "rigid":
-            return Tau0Table(self.reference, self.nominal)
+            table = Tau0Table(self.reference, self.nominal)
+            table.precompute(self.spec.t_end_s)
+            return table
         tau = _cached(memory, flexible_tau0_samples)(self.spec.nominal_config(), self.spec.trajectory,
                                                      self.spec.t_end_s, self.spec.step_s)
         return Tau0Table.from_samples(self.reference, self.nominal, self.spec.step_s, tau)
@@ -605,6 +607,8 @@ class Run:
         array([0.   , 0.001, 0.002])
         """
         trajectory = reference.trajectory if desired is None else desired
+        period = 1.0 / float(controller.control_rate_hz)
+        reference.tabulate(period * np.arange(int(round(t_end_s / period)) + 1))  # the control instants, at once
         self.plant.reset(trajectory.position(0.0))
         sensors = Sensors(self.scenario.sensors, self.period_s, reference, controller.measurement)
         disturbance = self.scenario.disturbance if self.scenario.disturbance_Nm else None
@@ -846,8 +850,10 @@ def record_training_run(spec: RunSpec, measurement: str, trajectory=None) -> dic
                 raise
             done["results"] = err.partial
 
+    tau0 = Tau0Table(case.reference, case.nominal)
+    tau0.precompute(T_RECORD_S)
     x, targets, t_s = record_pretraining(simulate, case.reference, case.nominal, measurement=measurement,
-                                         control_rate_hz=spec.control_rate_hz)
+                                         control_rate_hz=spec.control_rate_hz, tau0=tau0)
     return {"x": x, "targets": targets, "t_s": t_s, "info": done["results"].summary()}
 
 
@@ -876,8 +882,9 @@ def pid_candidate_cost(spec: RunSpec, measurement: str, index: int) -> float:
     trajectory = tuning_trajectory(jump_start=True)
     case = Run(replace(spec.training_spec(), trajectory=trajectory, t_end_s=T_PID_TUNE_S))
     gains = default_pid_candidates()[index]
-    ctrl = PIDController(case.reference, **gains, model=case.nominal, feedforward=True,
-                         tau0=Tau0Table(case.reference, case.nominal), measurement=measurement,
+    tau0 = Tau0Table(case.reference, case.nominal)
+    tau0.precompute(T_PID_TUNE_S)
+    ctrl = PIDController(case.reference, **gains, model=case.nominal, feedforward=True, tau0=tau0, measurement=measurement,
                          control_rate_hz=spec.control_rate_hz)
     try:
         res = case.closed_loop(ctrl, case.reference, T_PID_TUNE_S)

@@ -65,9 +65,12 @@ class Reference:
 
     def tabulate(self, times_s) -> None:
         """Compute and keep the desired motion at all ``times_s`` (s) at once: the inverse kinematics, rates,
-        accelerations and drive Jacobians of every instant in one broadcast pass (the same numbers as one
-        instant at a time). Raises WorkspaceError naming the first unreachable or ill-conditioned point."""
-        times = np.asarray(times_s, dtype=float).ravel()
+        accelerations and drive Jacobians of every instant not yet tabulated in one broadcast pass (the same
+        numbers as one instant at a time). Raises WorkspaceError naming the first unreachable or ill-conditioned point."""
+        times = np.array([t for t in np.asarray(times_s, dtype=float).ravel()
+                          if round(float(t), _TIME_KEY_DECIMALS) not in self._table])
+        if not len(times):
+            return
         states = [self.trajectory.state(t) for t in times]
         p, p_dot, p_ddot = (np.array([np.asarray(s[j], dtype=float) for s in states]).reshape(-1, 3)
                             for j in range(3))

@@ -20,10 +20,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ..errors import FlexrobotError
 from .base import gain_scalar
-from .rbf import N_INPUTS, PAPER_WIDTH, RBFNetwork, asmnn_input, train_momentum
+from .rbf import N_INPUTS, PAPER_WIDTH, RBFNetwork, train_momentum
 from .sliding_mode import (
     DEFAULT_BOUNDARY_LAYER_RAD_S,
     DEFAULT_C_1_S,
@@ -129,6 +130,57 @@ def lyapunov(s, W_tilde, gamma, mass_matrix=None) -> float:
     m = np.eye(len(s)) if mass_matrix is None else np.asarray(mass_matrix, dtype=float)
     w = np.asarray(W_tilde, dtype=float)
     return 0.5 * float(s @ m @ s) + 0.5 * float(np.sum(w * w)) / gamma
+
+
+@njit(cache=True)
+def network_kernel(e, e_dot, s, d0, d1, d2, by_axis, offset, scale, clip, input_scale, centers, widths, use_network,
+                   dt_s, gamma, leakage, w_max, weights, w_dot, have_w_dot, x, h, tau_d):
+    """One call of the ASMNN's network (Eqs. 19-22), its state in arrays: the normalised inputs ``x`` (3, 5),
+    row i = clip(([e_i, e_dot_i, trajectory part] - offset_i) / scale), the trajectory part (d0, d1, d2)[i] per
+    axis if ``by_axis`` else d0 (the desired platform centre, :data:`TRAJECTORY_INPUTS`), no clip if ``clip`` <= 0;
+    if ``use_network``: the Euler step W_hat += W_dot dt (if ``have_w_dot``) and the projection ||W_hat_i|| <=
+    w_max (if w_max > 0), the units h (3, n) = exp(-||x_i / input_scale - c_k||^2 / b_k^2), tau_d_i =
+    W_hat_i^T h(x_i) and the next W_dot = -gamma h s - sigma W_hat (s: the sliding variable (3,), rad/s).
+    ``tau_d`` is zero without the network."""
+    n = centers.shape[0]
+    for i in range(3):
+        x[i, 0], x[i, 1] = e[i], e_dot[i]
+        if by_axis:
+            x[i, 2], x[i, 3], x[i, 4] = d0[i], d1[i], d2[i]
+        else:
+            x[i, 2], x[i, 3], x[i, 4] = d0[0], d0[1], d0[2]
+        for j in range(5):
+            x[i, j] = (x[i, j] - offset[i, j]) / scale[j]
+            if clip > 0.0:
+                x[i, j] = min(max(x[i, j], -clip), clip)
+    if not use_network:
+        tau_d[:] = 0.0
+        return
+    if have_w_dot:
+        for k in range(n):
+            for i in range(3):
+                weights[k, i] += w_dot[k, i] * dt_s
+        if w_max > 0.0:
+            for i in range(3):
+                norm2 = 0.0
+                for k in range(n):
+                    norm2 += weights[k, i] * weights[k, i]
+                factor = min(1.0, w_max / max(np.sqrt(norm2), 1e-300))
+                for k in range(n):
+                    weights[k, i] *= factor
+    for i in range(3):
+        acc = 0.0
+        for k in range(n):
+            d2_ik = 0.0
+            for j in range(5):
+                diff = x[i, j] / input_scale[j] - centers[k, j]
+                d2_ik += diff * diff
+            h[i, k] = np.exp(-d2_ik / widths[k] ** 2)
+            acc += weights[k, i] * h[i, k]
+        tau_d[i] = acc
+    for k in range(n):
+        for i in range(3):
+            w_dot[k, i] = -gamma * (h[i, k] * s[i]) - leakage * weights[k, i]
 
 
 class ASMNN(SlidingModeController):
@@ -239,6 +291,10 @@ class ASMNN(SlidingModeController):
         if self.initial_weights.shape != shape:
             raise FlexrobotError(f"ASMNN weights: expected shape {shape} (hidden units x drives), got {self.initial_weights.shape}")
         self.use_network = bool(use_network)
+        # the kernel's encodings of the optional parameters (<= 0: off) and the units' input scale (5,)
+        self._clip = -1.0 if self.input_clip is None else self.input_clip
+        self._w_max = -1.0 if self.w_max is None else self.w_max
+        self._unit_scale = np.broadcast_to(np.asarray(self.network.input_scale, dtype=float), (N_INPUTS,)).copy()
         self.record = bool(record)
         super().__init__(reference, model, c_1_s, k1_rad_s2, k2_1_s, boundary_layer_rad_s, tau0, tau0_dt_s,
                          inertia, measurement, control_rate_hz)
@@ -247,41 +303,40 @@ class ASMNN(SlidingModeController):
         """Back to the initial weights; clear the log."""
         super().reset()
         self.weights = self.initial_weights.copy()
-        self._w_dot = None
-        self._last_x = None
+        self._w_dot = np.zeros_like(self.weights)
+        self._have_w_dot = False
+        self._x = np.zeros((3, N_INPUTS))  # the network input of the last call
+        self._h = np.zeros((3, self.network.n_hidden))
         self.log = []
 
     def network_input(self, t_s: float, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
         """Normalised x (3, 5): row i = ([e_i, e_dot_i, trajectory part] - offset_i) / scale, clipped; the
         trajectory part is P_d (``"position"``), (P_d,i, P_d_dot,i, P_d_ddot,i) (``"task"``, paper Section 5.3)
         or (theta_d,i, theta_d_dot,i, theta_d_ddot,i) (``"drive"``), see :data:`TRAJECTORY_INPUTS`."""
+        x = np.empty((3, N_INPUTS))
+        self._network(t_s, e, e_dot, np.zeros(3), False, 0.0, x, np.empty(3))
+        return x
+
+    def _network(self, t_s, e, e_dot, s, use_network, dt_s, x, tau_d) -> None:
+        """:func:`network_kernel` on this controller's state (the trajectory part from the reference)."""
         if self.trajectory_input == "position":
-            p_d = self.reference.task(t_s)[0]
-            x = np.column_stack([e, e_dot, np.broadcast_to(p_d, (3, 3))]).astype(float)
+            p_d = np.asarray(self.reference.task(t_s)[0], dtype=float)
+            desired = (p_d, p_d, p_d)
         else:
             desired = self.reference.joint(t_s) if self.trajectory_input == "drive" else self.reference.task(t_s)
-            x = asmnn_input(e, e_dot, *desired)
-        x = (x - self.input_offset) / self.input_scale
-        return np.clip(x, -self.input_clip, self.input_clip) if self.input_clip is not None else x
-
-    def _project(self) -> None:
-        if self.w_max is None:
-            return
-        norms = np.linalg.norm(self.weights, axis=0)
-        self.weights *= np.minimum(1.0, self.w_max / np.maximum(norms, 1e-300))
+            desired = tuple(np.asarray(d, dtype=float) for d in desired)
+        net = self.network
+        network_kernel(np.asarray(e, dtype=float), np.asarray(e_dot, dtype=float), np.asarray(s, dtype=float), *desired,
+                       self.trajectory_input != "position", self.input_offset, self.input_scale, self._clip,
+                       self._unit_scale, net.centers, net.widths, use_network, float(dt_s), self.gamma, self.leakage,
+                       self._w_max, self.weights, self._w_dot, self._have_w_dot, x, self._h, tau_d)
 
     def compensation(self, t_s, dt_s, e, e_dot, s) -> np.ndarray:
-        """tau_d = W_hat_i^T h(x_i) (3,), N m, after the Euler step of the adaptive law over ``dt_s``."""
-        x = self.network_input(t_s, e, e_dot)
-        self._last_x = x
-        if not self.use_network:
-            return np.zeros(3)
-        if self._w_dot is not None:
-            self.weights += self._w_dot * dt_s
-            self._project()
-        h = self.network.hidden(x)  # (3, n): row i = h(x_i)
-        tau_d = np.sum(self.weights.T * h, axis=1)
-        self._w_dot = -self.gamma * (h * s[:, None]).T - self.leakage * self.weights
+        """tau_d = W_hat_i^T h(x_i) (3,), N m, after the Euler step of the adaptive law over ``dt_s``
+        (:func:`network_kernel`)."""
+        tau_d = np.empty(3)
+        self._network(t_s, e, e_dot, s, self.use_network, dt_s, self._x, tau_d)
+        self._have_w_dot = self._have_w_dot or self.use_network
         return tau_d
 
     def torque(self, t_s: float, measurement) -> np.ndarray:
@@ -289,7 +344,7 @@ class ASMNN(SlidingModeController):
         tau = super().torque(t_s, measurement)
         if self.record:
             self.log.append({
-                "t_s": float(t_s), "x": self._last_x, "tau_Nm": tau.copy(),
+                "t_s": float(t_s), "x": self._x.copy(), "tau_Nm": tau.copy(),
                 "theta1_rad": np.array(measurement.theta1_rad, dtype=float),
                 "theta1_dot_rad_s": np.array(measurement.theta1_dot_rad_s, dtype=float),
             })

@@ -20,6 +20,7 @@ On the nominal model the linear part has the closed-loop poles -c and -k2.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from ..errors import FlexrobotError
 from .base import Controller, gain_scalar, gain_vector, require_model
@@ -53,10 +54,30 @@ def reaching_direction(s: np.ndarray, boundary_layer_rad_s=None) -> np.ndarray:
     ndarray (3,)
         A vector of norm <= 1 parallel to s.
     """
-    norm = float(np.linalg.norm(s))
-    if boundary_layer_rad_s is None:
-        return s / norm if norm > 0.0 else np.zeros_like(s)
-    return s / max(norm, boundary_layer_rad_s)
+    s = np.asarray(s, dtype=float)
+    return s * reaching_scale(s, -1.0 if boundary_layer_rad_s is None else float(boundary_layer_rad_s))
+
+
+@njit(cache=True)
+def reaching_scale(s, boundary_layer) -> float:
+    """sig(s) = reaching_scale(s, phi) s: 1/||s|| (0 at s = 0) if ``boundary_layer`` <= 0, else 1/max(||s||, phi)."""
+    norm = np.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
+    if boundary_layer > 0.0:
+        return 1.0 / max(norm, boundary_layer)
+    return 1.0 / norm if norm > 0.0 else 0.0
+
+
+@njit(cache=True)
+def sliding_torque_kernel(m0, c, k1, k2, boundary_layer, e_dot, s, out):
+    """tau_f = -M0 [c e_dot + k1 sig(s) + k2 s] (3,), N m, into ``out`` (Eqs. 16-17): the compiled law of
+    :meth:`SlidingModeController.sliding_torque`. ``boundary_layer`` <= 0: sig(s) = s/||s|| (0 at s = 0), else
+    s/max(||s||, boundary_layer) (:func:`reaching_direction`)."""
+    scale = reaching_scale(s, boundary_layer)
+    v0 = c[0] * e_dot[0] + k1 * (s[0] * scale) + k2 * s[0]
+    v1 = c[1] * e_dot[1] + k1 * (s[1] * scale) + k2 * s[1]
+    v2 = c[2] * e_dot[2] + k1 * (s[2] * scale) + k2 * s[2]
+    for r in range(3):
+        out[r] = -(m0[r, 0] * v0 + m0[r, 1] * v1 + m0[r, 2] * v2)
 
 
 class SlidingModeController(Controller):
@@ -123,6 +144,7 @@ class SlidingModeController(Controller):
         if boundary_layer_rad_s is not None and not (np.isfinite(boundary_layer_rad_s) and boundary_layer_rad_s > 0):
             raise FlexrobotError(f"boundary layer width {boundary_layer_rad_s!r} rad/s: must be > 0 (or None)")
         self.boundary_layer_rad_s = None if boundary_layer_rad_s is None else float(boundary_layer_rad_s)
+        self._boundary_layer = -1.0 if boundary_layer_rad_s is None else self.boundary_layer_rad_s
         self.tau0 = make_tau0(reference, model, tau0, tau0_dt_s, self.name)
         self.reset()
 
@@ -139,8 +161,10 @@ class SlidingModeController(Controller):
 
     def sliding_torque(self, theta: np.ndarray, e_dot: np.ndarray, s: np.ndarray, t_s: float = 0.0) -> np.ndarray:
         """tau_f = -M0 [c e_dot + k1 sig(s) + k2 s] (3,), N m."""
-        sig = reaching_direction(s, self.boundary_layer_rad_s)
-        return -self.nominal_inertia(t_s, theta) @ (self.c * e_dot + self.k1 * sig + self.k2 * s)
+        out = np.empty(3)
+        sliding_torque_kernel(np.asarray(self.nominal_inertia(t_s, theta), dtype=float), self.c, self.k1, self.k2,
+                              self._boundary_layer, e_dot, s, out)
+        return out
 
     def compensation(self, t_s: float, dt_s: float, e: np.ndarray, e_dot: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Extra torque tau_d added to tau_0 + tau_f (none here; the network in ASMNN)."""

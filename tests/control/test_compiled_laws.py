@@ -1,0 +1,99 @@
+"""The compiled control laws (numba kernels, state in arrays) give the torques of the Python laws they replaced.
+
+The Python laws below are the references of this test only: the sliding mode of Eqs. 16-17 and the ASMNN's
+network and adaptation (Eqs. 19-22), as written before the laws were compiled. Measurements are recorded from
+a closed-loop run on the flexible plant and replayed through both.
+"""
+
+import numpy as np
+import pytest
+
+from flexrobot.control.asmnn import ASMNN
+from flexrobot.control.sliding_mode import SlidingModeController
+from flexrobot.runs import Run, RunSpec
+
+
+class PythonASMNN:
+    """The ASMNN law (and, with ``use_network=False``, the sliding mode law) in plain numpy."""
+
+    def __init__(self, ctrl):
+        self.c = ctrl
+        self.weights = getattr(ctrl, "initial_weights", np.zeros((1, 3))).copy()
+        self.w_dot, self.t_prev = None, None
+
+    def network_input(self, t, e, e_dot):
+        c = self.c
+        if getattr(c, "trajectory_input", "position") == "position":
+            x = np.column_stack([e, e_dot, np.broadcast_to(c.reference.task(t)[0], (3, 3))])
+        else:
+            desired = c.reference.joint(t) if c.trajectory_input == "drive" else c.reference.task(t)
+            x = np.column_stack([e, e_dot, *desired])
+        x = (x - c.input_offset) / c.input_scale
+        return np.clip(x, -c.input_clip, c.input_clip) if c.input_clip is not None else x
+
+    def torque(self, t, meas):
+        c = self.c
+        dt = 0.0 if self.t_prev is None else t - self.t_prev
+        self.t_prev = t
+        e, e_dot = meas.error_rad, meas.error_dot_rad_s
+        s = e_dot + c.c * e
+        norm = float(np.linalg.norm(s))
+        if c.boundary_layer_rad_s is None:
+            sig = s / norm if norm > 0.0 else np.zeros(3)
+        else:
+            sig = s / max(norm, c.boundary_layer_rad_s)
+        tau = c.tau0(t) - c.tau0.inertia(t) @ (c.c * e_dot + c.k1 * sig + c.k2 * s)
+        if not isinstance(c, ASMNN) or not c.use_network:
+            return tau
+        x = self.network_input(t, e, e_dot)
+        if self.w_dot is not None:
+            self.weights = self.weights + self.w_dot * dt
+            if c.w_max is not None:
+                norms = np.linalg.norm(self.weights, axis=0)
+                self.weights = self.weights * np.minimum(1.0, c.w_max / np.maximum(norms, 1e-300))
+        h = c.network.hidden(x)
+        tau_d = np.sum(self.weights.T * h, axis=1)
+        self.w_dot = -c.gamma * (h * s[:, None]).T - c.leakage * self.weights
+        return tau + tau_d
+
+
+@pytest.fixture(scope="module")
+def recorded():
+    """A short run of the untrained ASMNN on the flexible plant (3x payload, platform error); its measurements."""
+    run = Run(RunSpec(controller="asmnn-no-pretrain", load=3.0, t_end_s=0.3, trajectory="smooth-circle",
+                      measurement="fused"))
+    seen, torque = [], run.controller.torque
+    run.controller.torque = lambda t, m: seen.append((t, m)) or torque(t, m)
+    run.run()
+    return run, seen
+
+
+CASES = {
+    "smc": dict(cls=SlidingModeController),
+    "smc-bl": dict(cls=SlidingModeController, boundary_layer_rad_s=0.05),
+    "asmnn": dict(cls=ASMNN),
+    "asmnn-pure-leaky-projected": dict(cls=ASMNN, boundary_layer_rad_s=None, leakage_1_s=0.5, w_max_Nm=0.3),
+    "asmnn-task-unclipped": dict(cls=ASMNN, trajectory_input="task", input_clip=None, n_hidden=7),
+    "asmnn-drive": dict(cls=ASMNN, trajectory_input="drive", gamma_Nm_rad=1e4),
+    "asmnn-no-network": dict(cls=ASMNN, use_network=False),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_compiled_law_gives_the_python_laws_torques(recorded, case):
+    run, seen = recorded
+    kwargs = dict(CASES[case])
+    cls = kwargs.pop("cls")
+    if cls is ASMNN:
+        n = kwargs.get("n_hidden", 5)
+        kwargs["weights"] = np.random.default_rng(3).normal(0.0, 2.0, (n, 3))
+    ctrl = cls(run.reference, run.nominal, tau0=run.controller.tau0, measurement="fused", **kwargs)
+    ref = PythonASMNN(ctrl)
+    ctrl.reset()
+    got = np.array([ctrl.torque(t, m) for t, m in seen])
+    want = np.array([ref.torque(t, m) for t, m in seen])
+    assert np.abs(want).max() > 1.0  # N m: the torques are not trivially small
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+    if cls is ASMNN and ctrl.use_network:
+        np.testing.assert_allclose(ctrl.weights, ref.weights, rtol=0, atol=1e-12 * np.abs(ref.weights).max())
+        assert np.abs(ctrl.weights - ctrl.initial_weights).max() > 1e-6  # the weights adapted

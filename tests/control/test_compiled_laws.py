@@ -97,3 +97,41 @@ def test_compiled_law_gives_the_python_laws_torques(recorded, case):
     if cls is ASMNN and ctrl.use_network:
         np.testing.assert_allclose(ctrl.weights, ref.weights, rtol=0, atol=1e-12 * np.abs(ref.weights).max())
         assert np.abs(ctrl.weights - ctrl.initial_weights).max() > 1e-6  # the weights adapted
+
+
+class PythonPID:
+    """The PID law in plain numpy (drive or task space, with or without tau_0)."""
+
+    def __init__(self, ctrl):
+        self.c, self.integral, self.t_prev = ctrl, np.zeros(3), None
+
+    def torque(self, t, meas):
+        c = self.c
+        dt = 0.0 if self.t_prev is None else t - self.t_prev
+        self.t_prev = t
+        e, e_dot = meas.error_rad, meas.error_dot_rad_s
+        self.integral = self.integral + e * dt
+        if c.gain_space == "task":
+            g = np.linalg.inv(c.reference.drive_jacobian(t))
+            tau = -g.T @ (c.kp * (g @ e) + c.ki * (g @ self.integral) + c.kd * (g @ e_dot))
+        else:
+            tau = -c.kp * e - c.ki * self.integral - c.kd * e_dot
+        return tau + c.tau0(t) if c.tau0 is not None else tau
+
+
+@pytest.mark.parametrize("gain_space, feedforward", [("drive", False), ("drive", True), ("task", True)])
+def test_compiled_pid_gives_the_python_laws_torques(recorded, gain_space, feedforward):
+    from flexrobot.control.pid import PIDController
+
+    run, seen = recorded
+    gains = ({"kp_Nm_rad": [100.0, 150.0, 100.0], "ki_Nm_rad_s": 50.0, "kd_Nm_s_rad": 48.0} if gain_space == "drive"
+             else {"kp_Nm_rad": 4e4, "ki_Nm_rad_s": 2e3, "kd_Nm_s_rad": 300.0})
+    ctrl = PIDController(run.reference, **gains, model=run.nominal, feedforward=feedforward,
+                         tau0=run.controller.tau0 if feedforward else None, measurement="fused", gain_space=gain_space)
+    ref = PythonPID(ctrl)
+    ctrl.reset()
+    got = np.array([ctrl.torque(t, m) for t, m in seen])
+    want = np.array([ref.torque(t, m) for t, m in seen])
+    assert np.abs(want).max() > 0.01
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
+    np.testing.assert_allclose(ctrl.integral_rad_s, ref.integral, rtol=0, atol=1e-15)

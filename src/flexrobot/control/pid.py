@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from ..errors import FlexrobotError
 from ..trajectories import CircleTrajectory
@@ -74,6 +75,27 @@ def paper_pid_gains(unit: str = "rad") -> dict:
         "ki_Nm_rad_s": scale * np.array(PAPER_PID["ki"]),
         "kd_Nm_s_rad": scale * np.array(PAPER_PID["kd"]),
     }
+
+
+@njit(cache=True)
+def pid_kernel(e, e_dot, dt_s, kp, ki, kd, task, g, integral, out):
+    """The PID law into ``out`` (3,), N m, its state the integral of e (rad s, updated in place by the rectangle
+    rule over ``dt_s``): -K_P e - K_I int(e) - K_D e_dot per drive, or with ``task`` the same gains on the
+    platform's errors g e, g = dP/dtheta_1 (m/rad), mapped back by -g^T (:class:`PIDController`)."""
+    for i in range(3):
+        integral[i] += e[i] * dt_s
+    if not task:
+        for i in range(3):
+            out[i] = -kp[i] * e[i] - ki[i] * integral[i] - kd[i] * e_dot[i]
+        return
+    for r in range(3):  # out holds the task-space force F = K (g e, g int(e), g e_dot), then tau = -g^T F
+        ge = g[r, 0] * e[0] + g[r, 1] * e[1] + g[r, 2] * e[2]
+        gi = g[r, 0] * integral[0] + g[r, 1] * integral[1] + g[r, 2] * integral[2]
+        gd = g[r, 0] * e_dot[0] + g[r, 1] * e_dot[1] + g[r, 2] * e_dot[2]
+        out[r] = kp[r] * ge + ki[r] * gi + kd[r] * gd
+    f0, f1, f2 = out[0], out[1], out[2]
+    for r in range(3):
+        out[r] = -(g[0, r] * f0 + g[1, r] * f1 + g[2, r] * f2)
 
 
 class PIDController(Controller):
@@ -133,6 +155,7 @@ class PIDController(Controller):
         self.kp = gain_vector("kp_Nm_rad", kp_Nm_rad)
         self.ki = gain_vector("ki_Nm_rad_s", ki_Nm_rad_s)
         self.kd = gain_vector("kd_Nm_s_rad", kd_Nm_s_rad)
+        self._no_map = np.eye(3)  # the kernel's g in drive space (unused there)
         self.tau0 = make_tau0(reference, model, tau0, tau0_dt_s, "pid-ff") if feedforward else None
         self.reset()
 
@@ -145,12 +168,11 @@ class PIDController(Controller):
         """Drive torques (3,), N m."""
         dt = self._elapsed_s(t_s)
         e, e_dot = self.tracking_error(measurement)
-        self.integral_rad_s += e * dt
-        if self.gain_space == "task":
-            g = np.linalg.inv(self.reference.drive_jacobian(t_s))  # dP/dtheta_1 (m/rad)
-            tau = -g.T @ (self.kp * (g @ e) + self.ki * (g @ self.integral_rad_s) + self.kd * (g @ e_dot))
-        else:
-            tau = -self.kp * e - self.ki * self.integral_rad_s - self.kd * e_dot
+        task = self.gain_space == "task"
+        g = np.linalg.inv(self.reference.drive_jacobian(t_s)) if task else self._no_map  # dP/dtheta_1 (m/rad)
+        tau = np.empty(3)
+        pid_kernel(np.asarray(e, dtype=float), np.asarray(e_dot, dtype=float), float(dt), self.kp, self.ki, self.kd,
+                   task, g, self.integral_rad_s, tau)
         return tau + self.tau0(t_s) if self.tau0 is not None else tau
 
 

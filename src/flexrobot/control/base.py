@@ -206,6 +206,10 @@ class Controller:
 class ControllerProtocol(Protocol):
     """What the closed loop asks of a controller (a user's own needs nothing else).
 
+    The registry's controllers compute their laws in compiled kernels (``pid_kernel``, ``sliding_torque_kernel``,
+    ``network_kernel``; the nominal model's ``drive_dynamics_kernel``) with their state in arrays; a user's own
+    controller is called the same way and runs at Python speed.
+
     Attributes
     ----------
     name : str

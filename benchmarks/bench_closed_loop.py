@@ -1,0 +1,149 @@
+"""The closed loop on the flexible plant: real-time factor, cost per control period, the whole `simulate` command.
+
+For each controller (default ``ctc`` and ``asmnn``) on the default case of ``flexrobot simulate`` (flexible
+plant, 4 beam elements, unloaded, paper circle, 1 kHz control, h = 1 ms): the set-up (building the run:
+reference and tau_0 tables, pretraining for asmnn), the test run's real-time factor (simulated s per CPU s and
+per wall s), and its cost per control period split into controller, plant (advance, measure, outputs) and
+sensors, timed by wrapping those methods (the wrappers' own cost, ~1 us per call, is in "loop rest"); before
+them the nominal model's cost per sample in a batch and one call per sample; last the whole command
+``flexrobot simulate --controller asmnn --t-end 3.5`` as a subprocess (numba cache warm). Prints figures,
+asserts nothing. BLAS on one thread.
+
+    python benchmarks/bench_closed_loop.py [--t-end 3.5] [--controllers ctc asmnn] [--no-command]
+"""
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
+
+from flexrobot import sensors as sensors_module  # noqa: E402
+from flexrobot.runs import Run, RunSpec  # noqa: E402
+
+
+class Clock:
+    """CPU seconds and calls spent in wrapped methods, per name."""
+
+    def __init__(self):
+        self.cpu, self.calls = {}, {}
+
+    def wrap(self, name, func):
+        def timed(*args, **kwargs):
+            c0 = time.process_time()
+            try:
+                return func(*args, **kwargs)
+            finally:
+                self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - c0
+                self.calls[name] = self.calls.get(name, 0) + 1
+        return timed
+
+
+def one(controller, t_end_s):
+    spec = RunSpec(controller=controller, t_end_s=t_end_s)
+    c0, w0 = time.process_time(), time.perf_counter()
+    run = Run(spec)
+    setup_cpu, setup_wall = time.process_time() - c0, time.perf_counter() - w0
+    clock = Clock()
+    for name in ("advance", "measure", "outputs"):
+        setattr(run.plant, name, clock.wrap(f"plant.{name}", getattr(run.plant, name)))
+    run.controller.torque = clock.wrap("controller.torque", run.controller.torque)
+    read = sensors_module.Sensors.read
+    sensors_module.Sensors.read = clock.wrap("sensors.read", read)
+    try:
+        c0, w0 = time.process_time(), time.perf_counter()
+        res = run.run()
+        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    finally:
+        sensors_module.Sensors.read = read
+    n = len(res.t_s)
+    summary = res.summary()
+    dev = ", ".join(f"{a} {summary['max_dev_mm'][a]:.6f}" for a in "xyz")
+    rms = ", ".join(f"{x:.6f}" for x in summary["rms_torque_Nm"])
+    stepper = getattr(run.plant, "stepper", None)
+    newton = "" if stepper is None else (f"; plant: {stepper.iterations / max(1, n):.2f} Newton iterations and "
+                                         f"{stepper.factorizations / max(1, n):.3f} factorisations per step")
+    print(f"\n{controller}: {t_end_s:g} s, {n} control periods, status {res.info['status']}{newton}")
+    print(f"  max |p - p_d| (mm): {dev}; RMS torque (N m): {rms}")
+    print(f"  set-up (Run(spec): tables{', pretraining' if controller.startswith('asmnn') else ''}): "
+          f"{setup_cpu:.2f} s CPU, {setup_wall:.2f} s wall")
+    print(f"  test run: {cpu:.3f} s CPU, {wall:.3f} s wall; real-time factor {t_end_s / cpu:.2f} (CPU), "
+          f"{t_end_s / wall:.2f} (wall)")
+    total = 0.0
+    for name in ("controller.torque", "sensors.read", "plant.measure", "plant.outputs", "plant.advance"):
+        us = 1e6 * clock.cpu.get(name, 0.0) / n
+        total += us
+        print(f"  {name:18s} {us:8.1f} us / period")
+    print(f"  {'loop rest':18s} {1e6 * cpu / n - total:8.1f} us / period  (logging, envelope, results)")
+    print(f"  {'total':18s} {1e6 * cpu / n:8.1f} us / period")
+    return res
+
+
+def nominal(repeat=3):
+    """The nominal (rigid) model's torques and reduced inertia: 6000 drive states (the pretraining's size) in one
+    batch call, and 300 consecutive ones one call each (forward kinematics warm-started); CPU us per sample,
+    best of ``repeat``."""
+    import numpy as np
+
+    from flexrobot.config import default_config
+    from flexrobot.inverse_dynamics import RigidModel
+    from flexrobot.kinematics import Kinematics
+    from flexrobot.trajectories import smooth_circle
+
+    cfg = default_config().with_load(3)
+    kin, tr = Kinematics(cfg), smooth_circle()
+    st = [tr.state(t) for t in np.linspace(0.0, 6.0, 6000)]
+    p, pd, pdd = (np.array([s[j] for s in st]) for j in range(3))
+    th, thd, thdd = (x[:, :, 0] for x in kin.joint_states(p, pd, pdd))
+    model = RigidModel(cfg)
+    model.torques_batch(th[:10], thd[:10], thdd[:10])  # compile / warm up
+    batch, one = [], []
+    for _ in range(repeat):
+        c0 = time.process_time()
+        model.torques_batch(th, thd, thdd)
+        batch.append((time.process_time() - c0) / len(th))
+        c0 = time.process_time()
+        for a, b, c in zip(th[:300], thd[:300], thdd[:300]):
+            model.torques(a, b, c)
+        one.append((time.process_time() - c0) / 300)
+    print(f"\nnominal model (rigid, 3x payload), torques and reduced inertia: batch of 6000 {1e6 * min(batch):.1f} us "
+          f"per sample, one sample per call {1e6 * min(one):.1f} us (CPU)")
+
+
+def command(t_end_s):
+    with tempfile.TemporaryDirectory() as out:
+        cmd = [sys.executable, "-m", "flexrobot.cli", "simulate", "--controller", "asmnn", "--t-end", f"{t_end_s:g}",
+               "--quiet", "--out", out]
+        w0 = time.perf_counter()
+        ru0 = os.times()
+        subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+        ru1 = os.times()
+        wall = time.perf_counter() - w0
+        cpu = (ru1.children_user - ru0.children_user) + (ru1.children_system - ru0.children_system)
+    print(f"\nwhole command `flexrobot simulate --controller asmnn --t-end {t_end_s:g}`: {wall:.2f} s wall, "
+          f"{cpu:.2f} s CPU (user + system)")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--t-end", type=float, default=3.5)
+    ap.add_argument("--controllers", nargs="+", default=["ctc", "asmnn"])
+    ap.add_argument("--no-command", action="store_true", help="skip the whole-command timing")
+    args = ap.parse_args()
+    print(f"load average at start: {os.getloadavg()[0]:.2f} (on {os.cpu_count()} cores)")
+    one("ctc", 0.05)  # warm-up: numba cache, imports
+    nominal()
+    for c in args.controllers:
+        one(c, args.t_end)
+    if not args.no_command:
+        command(args.t_end)
+    print(f"\nload average at end: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -609,10 +609,11 @@ class Run:
         trajectory = reference.trajectory if desired is None else desired
         period = 1.0 / float(controller.control_rate_hz)
         instants = period * np.arange(int(round(t_end_s / period)) + 1)
-        for ref in (self.reference, reference):  # the desired motion at the control instants, at once
-            tabulate = getattr(ref, "tabulate", None)  # a Reference (a wrapped one, e.g. compensated, reads its base)
-            if tabulate is not None:
-                tabulate(instants)
+        # the desired motion at the control instants, at once: a Reference's table, or the table of the Reference
+        # that a wrapping one reads (the deflection-compensated reference's ``base``)
+        tabulate = getattr(reference, "tabulate", None) or getattr(getattr(reference, "base", None), "tabulate", None)
+        if tabulate is not None:
+            tabulate(instants)
         self.plant.reset(trajectory.position(0.0))
         sensors = Sensors(self.scenario.sensors, self.period_s, reference, controller.measurement)
         disturbance = self.scenario.disturbance if self.scenario.disturbance_Nm else None

@@ -135,3 +135,45 @@ def test_compiled_pid_gives_the_python_laws_torques(recorded, gain_space, feedfo
     assert np.abs(want).max() > 0.01
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.abs(want).max())
     np.testing.assert_allclose(ctrl.integral_rad_s, ref.integral, rtol=0, atol=1e-15)
+
+
+def _numpy_train_momentum(h, y, eta, alpha, max_steps, target_error, stop_at_target, w, batch_size, seed):
+    """The offline training (Eqs. 24-25) as it was before the compiled kernel (numpy per update)."""
+    rng = np.random.default_rng(seed)
+    w_prev = w.copy()
+
+    def error_index(weights):
+        r = h @ weights - y
+        return 0.5 * float(np.mean(r * r))
+
+    errors = [error_index(w)]
+    reached = 0 if target_error is not None and errors[0] <= target_error else None
+    for step in range(1, max_steps + 1):
+        if reached is not None and stop_at_target:
+            break
+        idx = slice(None) if batch_size is None else rng.choice(len(y), size=min(batch_size, len(y)), replace=False)
+        hb, yb = h[idx], y[idx]
+        grad = hb.T @ (hb @ w - yb) / len(yb)
+        w, w_prev = w - eta * grad + alpha * (w - w_prev), w
+        errors.append(error_index(w))
+        if reached is None and target_error is not None and errors[-1] <= target_error:
+            reached = step
+    return w, np.array(errors), reached
+
+
+@pytest.mark.parametrize("batch_size, target, stop", [(None, None, False), (None, 0.24, True), (64, 0.24, False)])
+def test_compiled_training_gives_the_numpy_trainings_weights_and_errors(batch_size, target, stop):
+    from flexrobot.control.rbf import train_momentum
+
+    rng = np.random.default_rng(5)
+    x = rng.uniform(-1.0, 1.0, (2000, 5))
+    h = np.exp(-((x[:, None, :] - rng.uniform(-1, 1, (5, 5))) ** 2).sum(axis=-1) / 4.0)
+    y = np.sin(3.0 * x[:, 0]) + x[:, 2] * x[:, 3]
+    w0 = np.zeros(5)
+    got = train_momentum(h, y, eta=0.2, alpha=0.8, max_steps=800, target_error=target, stop_at_target=stop,
+                         initial_weights=w0, batch_size=batch_size, seed=4)
+    w, errors, reached = _numpy_train_momentum(h, y, 0.2, 0.8, 800, target, stop, w0, batch_size, seed=4)
+    assert got.steps_to_target == reached and got.steps == len(errors) - 1
+    np.testing.assert_allclose(got.weights, w, rtol=0, atol=1e-12 * np.abs(w).max())
+    np.testing.assert_allclose(got.error_index, errors, rtol=1e-12, atol=0)
+    assert errors[-1] < 0.8 * errors[0]  # it trained

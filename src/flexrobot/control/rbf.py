@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..errors import FlexrobotError
 
@@ -112,6 +113,60 @@ class TrainingResult:
         return float(self.error_index[-1])
 
 
+@njit(cache=True)
+def _momentum_kernel(h, y, w, eta, alpha, batches, target, stop_at_target, errors):
+    """The updates of :func:`train_momentum` in compiled code: w (n,) is updated in place, errors[k] = E after
+    k updates (E = 1/2 mean((h w - y)^2) over all samples, Eq. 24); ``batches`` (steps, b): each update's sample
+    indices, or (steps, 0) for all samples; target < 0: none. Returns (updates made, first step with
+    E <= target or -1, step at which E became non-finite or 0)."""
+    n_samples, n_hidden = h.shape
+    full = batches.shape[1] == 0
+    r = np.empty(n_samples)
+    grad, w_prev = np.empty(n_hidden), w.copy()
+
+    def residual_error(w, r):
+        acc = 0.0
+        for j in range(n_samples):
+            rj = -y[j]
+            for c in range(n_hidden):
+                rj += h[j, c] * w[c]
+            r[j] = rj
+            acc += rj * rj
+        return 0.5 * (acc / n_samples)
+
+    errors[0] = residual_error(w, r)
+    reached = 0 if target >= 0.0 and errors[0] <= target else -1
+    steps = batches.shape[0]
+    for step in range(1, steps + 1):
+        if reached >= 0 and stop_at_target:
+            return step - 1, reached, 0
+        grad[:] = 0.0
+        if full:
+            for j in range(n_samples):
+                for c in range(n_hidden):
+                    grad[c] += h[j, c] * r[j]
+            count = n_samples
+        else:
+            count = batches.shape[1]
+            for b in range(count):
+                j = batches[step - 1, b]
+                rj = -y[j]
+                for c in range(n_hidden):
+                    rj += h[j, c] * w[c]
+                for c in range(n_hidden):
+                    grad[c] += h[j, c] * rj
+        for c in range(n_hidden):
+            w_new = w[c] - eta * (grad[c] / count) + alpha * (w[c] - w_prev[c])
+            w_prev[c] = w[c]
+            w[c] = w_new
+        errors[step] = residual_error(w, r)
+        if not np.isfinite(errors[step]):
+            return step, reached, step
+        if reached < 0 and target >= 0.0 and errors[step] <= target:
+            reached = step
+    return steps, reached, 0
+
+
 def train_momentum(
     features,
     targets,
@@ -175,28 +230,23 @@ def train_momentum(
         w = rng.normal(0.0, init_scale, n_hidden)
     else:
         w = np.array(initial_weights, dtype=float).reshape(n_hidden)
-    w_prev = w.copy()
+    steps = int(max_steps)
+    if batch_size is None:
+        batches = np.zeros((steps, 0), dtype=np.int64)
+    else:  # the draws of every update first, in order (the generator's sequence)
+        size = min(batch_size, n_samples)
+        batches = np.array([rng.choice(n_samples, size=size, replace=False) for _ in range(steps)],
+                           dtype=np.int64).reshape(steps, size)
+    errors = np.empty(steps + 1)
+    target = -1.0 if target_error is None else float(target_error)
+    with np.errstate(over="ignore", invalid="ignore"):
+        done, reached, diverged = _momentum_kernel(np.ascontiguousarray(h), np.ascontiguousarray(y), w, float(eta),
+                                                   float(alpha), batches, target, bool(stop_at_target), errors)
+    if diverged:
+        raise FlexrobotError(f"training diverged at step {diverged} (eta = {eta}, alpha = {alpha}): lower eta")
+    return TrainingResult(weights=w, error_index=errors[:done + 1].copy(),
+                          steps_to_target=None if reached < 0 else int(reached), seed=seed)
 
-    def error_index(weights):
-        with np.errstate(over="ignore", invalid="ignore"):
-            r = h @ weights - y
-            return 0.5 * float(np.mean(r * r))
-
-    errors = [error_index(w)]
-    reached = 0 if target_error is not None and errors[0] <= target_error else None
-    for step in range(1, max_steps + 1):
-        if reached is not None and stop_at_target:
-            break
-        idx = slice(None) if batch_size is None else rng.choice(n_samples, size=min(batch_size, n_samples), replace=False)
-        hb, yb = h[idx], y[idx]
-        grad = hb.T @ (hb @ w - yb) / len(yb)
-        w, w_prev = w - eta * grad + alpha * (w - w_prev), w
-        errors.append(error_index(w))
-        if not np.isfinite(errors[-1]):
-            raise FlexrobotError(f"training diverged at step {step} (eta = {eta}, alpha = {alpha}): lower eta")
-        if reached is None and target_error is not None and errors[-1] <= target_error:
-            reached = step
-    return TrainingResult(weights=w, error_index=np.array(errors), steps_to_target=reached, seed=seed)
 
 
 class RBFNetwork:

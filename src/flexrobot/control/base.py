@@ -115,8 +115,8 @@ class Reference:
 
     def tabulate(self, times_s) -> None:
         """Compute and keep the desired motion at all ``times_s`` (s) at once: the inverse kinematics, rates,
-        accelerations and drive Jacobians of every instant in one broadcast pass (the same numbers as one
-        instant at a time).
+        accelerations and drive Jacobians of every instant not yet tabulated in one broadcast pass (the same
+        numbers as one instant at a time).
 
         Parameters
         ----------
@@ -138,7 +138,10 @@ class Reference:
         >>> bool(np.array_equal(reference.joint(0.001)[0], Reference(reference.kinematics, paper_circle()).joint(0.001)[0]))
         True
         """
-        times = np.asarray(times_s, dtype=float).ravel()
+        times = np.array([t for t in np.asarray(times_s, dtype=float).ravel()
+                          if round(float(t), _TIME_KEY_DECIMALS) not in self._table])
+        if not len(times):
+            return
         states = [self.trajectory.state(t) for t in times]
         p, p_dot, p_ddot = (np.array([np.asarray(s[j], dtype=float) for s in states]).reshape(-1, 3)
                             for j in range(3))
@@ -449,6 +452,10 @@ class Controller:
 
 class ControllerProtocol(Protocol):
     """What the closed loop asks of a controller (a user's own needs nothing else).
+
+    The registry's controllers compute their laws in compiled kernels (``pid_kernel``, ``sliding_torque_kernel``,
+    ``network_kernel``; the nominal model's ``drive_dynamics_kernel``) with their state in arrays; a user's own
+    controller is called the same way and runs at Python speed.
 
     Attributes
     ----------

@@ -686,7 +686,10 @@ def vibration_blocks(run: "Run", needs, memory=None) -> dict:
     if "deflection" in needs:
         out["compensation"] = _cached(memory, deflection_compensation)(nominal, run.reference.trajectory, run.spec.t_end_s)
     if "damping" in needs:
-        out["damping_gain"] = _cached(memory, strain_damping_gain)(nominal, tuple(run.trajectory.position(0.0)))
+        sensors = run.scenario.sensors
+        out["damping_gain"] = _cached(memory, strain_damping_gain)(nominal, tuple(run.trajectory.position(0.0)),
+                                                                   run.period_s, sensors.velocity_filter_hz,
+                                                                   sensors.strain_filter_hz)
     return out
 
 
@@ -720,9 +723,12 @@ def deflection_compensation(nominal_config, trajectory, t_end_s: float):
 SERVO_EQUIVALENT = (6000.0, 130.0)
 
 
-def strain_damping_gain(nominal_config, point_m) -> np.ndarray:
+def strain_damping_gain(nominal_config, point_m, period_s: float = 1e-3, velocity_filter_hz: float = 200.0,
+                        strain_filter_hz: float = 500.0) -> np.ndarray:
     """K (3, 6) of the strain-rate damping, designed on the nominal robot without payload linearised at
-    ``point_m`` with the sliding loop's equivalent PD (:func:`~flexrobot.control.active_damping.design_strain_damping`).
+    ``point_m`` under the sampled servo (the sliding loop's equivalent PD, the control period and the sensors'
+    filters: :class:`~flexrobot.control.active_damping.SampledServoLoop`,
+    :func:`~flexrobot.control.active_damping.design_strain_damping`).
 
     Parameters
     ----------
@@ -730,6 +736,10 @@ def strain_damping_gain(nominal_config, point_m) -> np.ndarray:
         The robot the controller knows (its payload is left out of the design).
     point_m : array_like (3,)
         Platform centre (m) of the linearisation.
+    period_s : float
+        The control period (s).
+    velocity_filter_hz, strain_filter_hz : float
+        The sensors' rate filter and the gauges' amplifier (Hz; :class:`~flexrobot.sensors.SensorModel`).
 
     Examples
     --------
@@ -737,13 +747,15 @@ def strain_damping_gain(nominal_config, point_m) -> np.ndarray:
     >>> strain_damping_gain(default_config().with_fem(elements=2), [0.1, 0.0, -0.7]).shape
     (3, 6)
     """
-    from .control.active_damping import design_strain_damping
+    from .control.active_damping import SampledServoLoop, design_strain_damping
     from .linearization import linearize
     from .system import RobotModel
 
     cfg = nominal_config.with_load(0.0)
     lin = linearize(cfg, np.asarray(point_m, dtype=float))
-    return design_strain_damping(lin, RobotModel.from_config(cfg).link, *SERVO_EQUIVALENT, mode="first")[0]
+    loop = SampledServoLoop(lin, RobotModel.from_config(cfg).link, *SERVO_EQUIVALENT, period_s, velocity_filter_hz,
+                            strain_filter_hz)
+    return design_strain_damping(loop)[0]
 
 
 def shaped_trajectory(trajectory, kind: str, config):

@@ -1,12 +1,13 @@
 """Active damping: the strain-rate feedback raises the damping of the first lightly damped mode of the
-linearised closed loop (flexrobot.linearize), and the strain rows are the beam's curvature."""
+linearised robot under the sampled servo (flexrobot.linearize, one control period as a matrix), whose limit is
+the continuous PD loop; the strain rows are the beam's curvature."""
 
 import numpy as np
 import pytest
 
 from flexrobot.config import default_config
-from flexrobot.control.active_damping import (damping_ratios, design_strain_damping, root_strain_matrix,
-                                              servo_closed_loop)
+from flexrobot.control.active_damping import (SampledServoLoop, damping_ratio, damping_ratios, design_strain_damping,
+                                              follow, root_strain_matrix, servo_closed_loop)
 from flexrobot.linearization import linearize
 from flexrobot.system import RobotModel
 
@@ -31,16 +32,44 @@ def test_strain_rows_are_the_surface_strain_of_the_bent_beam():
     assert abs(eps[1]) < 1e-12 * abs(eps[0])
 
 
-@pytest.mark.slow
-def test_damping_feedback_raises_the_first_mode_damping_of_the_linearised_loop():
+@pytest.fixture(scope="module")
+def loop_parts():
     cfg = default_config().with_fem(elements=2)
-    lin = linearize(cfg, np.array([0.0, 0.0, -0.7]))
-    link = RobotModel.from_config(cfg).link
-    gain, a_closed, a_servo, mode = design_strain_damping(lin, link, *SERVO, mode="first")
-    np.testing.assert_allclose(a_servo, servo_closed_loop(lin, *SERVO))
-    f0, z0 = damping_ratios(a_servo)
-    f1, z1 = damping_ratios(a_closed)
-    assert np.max(np.linalg.eigvals(a_closed).real) < 0.0
-    band = lambda f, z: z[np.abs(f - f0[mode]) < 0.15 * f0[mode]].min()  # noqa: E731
-    assert band(f1, z1) > 1.5 * band(f0, z0)  # the ~57 Hz pair (4 elements: 0.23 -> 0.45)
-    assert np.abs(gain).max() > 0.0
+    return linearize(cfg, np.array([0.0, 0.0, -0.7])), RobotModel.from_config(cfg).link
+
+
+def test_sampled_loop_tends_to_the_continuous_pd_loop(loop_parts):
+    """With a vanishing period and filters the one-period map's modes are the continuous PD loop's (an
+    independent closure: A - B (K_P C_theta + K_D C_theta_dot))."""
+    lin, link = loop_parts
+    fast = SampledServoLoop(lin, link, *SERVO, 1e-6, 1e7, 1e7)
+    f, z = fast.damping_ratios(np.zeros((3, 6)))
+    fc, zc = damping_ratios(servo_closed_loop(lin, *SERVO))
+    n = min(len(fc), 6)
+    np.testing.assert_allclose(f[:n], fc[:n], rtol=1e-3)
+    np.testing.assert_allclose(z[:n], zc[:n], rtol=2e-2, atol=1e-3)
+
+
+def _tracked_damping(loop, gain, z0, steps=40):
+    """The damping ratio of the eigenvalue that starts at z0 (K = 0), followed along K = t gain, t: 0 -> 1."""
+    z = [z0]
+    for t in np.linspace(0.0, 1.0, steps)[1:]:
+        z = follow(z, np.linalg.eigvals(loop.matrix(t * gain)))
+    return damping_ratio(z[0], loop.period_s)
+
+
+@pytest.mark.slow
+def test_damping_feedback_raises_the_first_mode_damping_of_the_sampled_loop(loop_parts):
+    """The design raises the damping ratio of the first lightly damped mode of the sampled linearised loop (its
+    eigenvalue followed as the gain grows), keeps the loop stable with a gain margin of 2, and the opposite sign
+    lowers it (the sign is what the design must get right)."""
+    lin, link = loop_parts
+    loop = SampledServoLoop(lin, link, *SERVO, 1e-3, 200.0, 500.0)
+    gain, mode, limit, g = design_strain_damping(loop)
+    z, _, _, _ = loop.modes(np.zeros((3, 6)))
+    zeta0 = damping_ratio(z[mode], loop.period_s)
+    assert g > 0.0 and zeta0 < 0.3
+    assert loop.spectral_radius(gain) < 1.0 and g <= 0.5 * limit
+    assert loop.spectral_radius(gain * limit / g * 1.01) >= 1.0  # the limit is where the loop goes unstable
+    assert _tracked_damping(loop, gain, z[mode]) > zeta0 + 0.01  # 0.216 -> 0.231 (2 elements)
+    assert _tracked_damping(loop, -gain, z[mode]) < zeta0

@@ -1,5 +1,5 @@
 """Active damping of the links through the drives: strain gauges at the root of each driven link, strain-rate
-output feedback designed on the linearised robot (modal damping injection).
+output feedback designed on the linearised robot under the *sampled* servo (modal damping injection).
 
 Sensor. A gauge pair on the surface of driven link i at x_g (a tenth of its length from the clamped end, the
 floating frame's origin) measures the bending strain in the link's two bending planes,
@@ -13,15 +13,22 @@ strain rate.
 
 Feedback. tau_damp = -K eps_dot (K: 3 x 6, N m s per unit strain). The loop is non-collocated (the links sit
 between the drive torque and the gauge), so K is not chosen by a passivity argument but on the linearised
-closed loop x_dot = A_s x + B tau, the servo's PD already closed (:func:`servo_closed_loop`): with mode k's
-right and left eigenvectors (phi_k, psi_k; psi_k^H phi_k = 1) and eigenvalue s_k, the output feedback moves it
-to first order by ds_k = -b K c, b = psi_k^H B, c = C_eps_dot phi_k, and K proportional to Re(conj(b) conj(c)^T)
-(summed over the target and its partner of the same frequency) gives Re(ds_k) = -sum_ij Re(b_i c_j)^2 <= 0:
-the target's damping grows with the gain while the other modes see an indefinite perturbation (spill-over).
-The gain is chosen on a geometric sequence as the one with the best damping of the target's frequency band while every
-closed-loop eigenvalue of the linearised robot keeps a negative real part, times a margin (1/2); the
-stability argument for the non-collocated loop is this eigenvalue check, repeated at the other loads and
+robot closed by the servo *as the controller runs it* (:class:`SampledServoLoop`): the plant discretised with
+a zero-order hold over the control period, the servo's PD on the encoders' filtered backward-difference rate,
+the gauges' amplifier low-pass and the strain rate through the same rate filter (:class:`flexrobot.sensors.Sensors`).
+One control period maps the augmented state by P(K) = P_0 + U K V, so a mode z_k (right and left eigenvectors
+phi_k, psi_k; psi_k^H phi_k = 1) moves to first order by dz_k = (psi_k^H U) K (V phi_k) = b K c, and
+K_ij proportional to -Re(conj(z_k) b_i c_j) (summed over the target and the modes of its band) shrinks |z_k| at
+the fastest rate: the target's damping grows with the gain while the other modes see an indefinite perturbation
+(spill-over). The gain is the one with the best damping of the band on a geometric sequence, capped at half the
+first gain at which an eigenvalue of P leaves the unit circle (a gain margin of 2 in the sampled linear model):
+this eigenvalue check is the stability argument for the non-collocated loop, repeated at the other loads and
 points in docs/control.md (it is local: the linearisation about the static equilibrium).
+
+The continuous-time design (the PD closed in continuous time, no sampling or filters) gives the opposite sign on
+the paper robot: its gain (about 560 N m s per unit strain) moved the ~56 Hz pair from 0.23 to 0.45 damping in
+continuous time but destabilised the sampled loop (the simulation diverged at k = 3 in 58 ms, measured): the
+rate filter, the hold and the amplifier lag the strain rate by about 60 degrees at the pair's frequency.
 """
 
 from __future__ import annotations
@@ -36,13 +43,15 @@ MAX_TARGET_HZ = 150.0
 #: Gain search: ratio of the geometric sequence and its number of steps.
 GAIN_RATIO = 1.5
 STEPS = 60
-#: ... stopped after this many gains without a better damping.
-PATIENCE = 4
-#: Relative frequency difference of the modes of one pair, and the band in which the damping is measured.
-PAIR_TOLERANCE = 0.02
+#: Relative half-width of the frequency band around the target: its modes are damped together (the symmetric
+#: robot's modes come in pairs, split by a few per cent away from the workspace centre: 55.8 / 59.2 Hz at the
+#: paper circle's start) and the band's least damping ratio is what the gain search maximises.
 BAND = 0.15
 #: "Lightly damped" for the choice of the first mode to damp.
 LIGHT_DAMPING = 0.3
+#: A mode of the band is reached by the feedback if its modal gain |psi^H U| |V phi| is at least this fraction of
+#: the band's largest.
+REACH = 0.1
 
 
 def strain_rows(lin, link) -> np.ndarray:
@@ -57,7 +66,8 @@ def strain_rows(lin, link) -> np.ndarray:
 
 
 def servo_closed_loop(lin, kp_Nm_rad, kd_Nm_s_rad) -> np.ndarray:
-    """A of the linearised robot with the drive PD tau = -K_P theta - K_D theta_dot closed (deviations)."""
+    """A of the linearised robot with the drive PD tau = -K_P theta - K_D theta_dot closed in continuous time
+    (deviations): the limit of :class:`SampledServoLoop` as the period and the filters' lags go to zero."""
     nz = lin.mass.shape[0]
     c_pos = np.zeros((3, 2 * nz))
     c_pos[:, :3] = np.eye(3)
@@ -66,8 +76,115 @@ def servo_closed_loop(lin, kp_Nm_rad, kd_Nm_s_rad) -> np.ndarray:
     return lin.A - lin.B @ (np.asarray(kp_Nm_rad) * np.eye(3) @ c_pos + np.asarray(kd_Nm_s_rad) * np.eye(3) @ c_vel)
 
 
+class SampledServoLoop:
+    """The linearised robot under the sampled servo and the strain-rate feedback: one control period as a matrix.
+
+    State after the measurement at t_k: (x_k, theta_k, r_k, f_k, rho_k): the plant's deviations, the encoder
+    angles, their filtered rate r_k = (1 - a) r_k-1 + a (theta_k - theta_k-1)/T, the gauges' amplified strains
+    f_k = f_k-1 + b (eps_k - f_k-1) and their filtered rate rho_k (the same filter as r_k), exactly as
+    :class:`flexrobot.sensors.Sensors` forms them. The torque tau_k = -K_P theta_k - K_D r_k - K rho_k is held
+    over [t_k, t_k+1] (zero-order hold; the closed loop applies it at once).
+
+    Parameters
+    ----------
+    lin : LinearizedRobot
+    link : FlexibleLinkModel
+        Gives the gauges' strain rows.
+    kp_Nm_rad, kd_Nm_s_rad : float
+        The servo's PD (equivalent drive stiffness and damping).
+    period_s : float
+        The control period T (s).
+    velocity_filter_hz, strain_filter_hz : float
+        The rate filter's and the gauges' amplifier's cut-offs (Hz), as :class:`flexrobot.sensors.SensorModel`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.linearization import linearize
+    >>> from flexrobot.system import RobotModel
+    >>> cfg = default_config().with_fem(elements=2)
+    >>> loop = SampledServoLoop(linearize(cfg, np.array([0.0, 0.0, -0.7])), RobotModel.from_config(cfg).link,
+    ...                         6000.0, 130.0, 1e-3, 200.0, 500.0)
+    >>> bool(loop.spectral_radius(np.zeros((3, 6))) < 1.0)   # the servo alone is stable
+    True
+    """
+
+    def __init__(self, lin, link, kp_Nm_rad, kd_Nm_s_rad, period_s, velocity_filter_hz, strain_filter_hz):
+        from scipy.linalg import expm
+
+        n = lin.A.shape[0]
+        nz = n // 2
+        self.period_s = float(period_s)
+        t = self.period_s
+        aug = np.zeros((n + 3, n + 3))
+        aug[:n, :n], aug[:n, n:] = lin.A, lin.B
+        hold = expm(aug * t)
+        ad, bd = hold[:n, :n], hold[:n, n:]
+        c_theta = np.zeros((3, n))
+        c_theta[:, :3] = np.eye(3)
+        c_strain = np.zeros((6, n))
+        c_strain[:, :nz] = strain_rows(lin, link)
+        a = t / (t + 1.0 / (2.0 * np.pi * velocity_filter_hz))  # Sensors' rate filter
+        b = 1.0 - np.exp(-2.0 * np.pi * strain_filter_hz * t)  # the amplifier
+        size = n + 18
+        ix, ith, ir = slice(0, n), slice(n, n + 3), slice(n + 3, n + 6)
+        i_f, irho = slice(n + 6, n + 12), slice(n + 12, n + 18)
+
+        def propagate(rows_x):  # the other blocks of step k+1 from x_k+1's rows
+            p = np.zeros((size, rows_x.shape[1]))
+            p[ix] = rows_x
+            p[ith] = c_theta @ rows_x
+            p[ir] = a / t * p[ith]
+            p[i_f] = b * c_strain @ rows_x
+            p[irho] = a / t * p[i_f]
+            return p
+
+        torque = np.zeros((3, size))
+        torque[:, ith] = -np.asarray(kp_Nm_rad) * np.eye(3)
+        torque[:, ir] = -np.asarray(kd_Nm_s_rad) * np.eye(3)
+        rows = bd @ torque
+        rows[:, ix] += ad
+        p0 = propagate(rows)
+        p0[ir, ith] -= a / t * np.eye(3)
+        p0[ir, ir] += (1 - a) * np.eye(3)
+        p0[i_f, i_f] += (1 - b) * np.eye(6)
+        p0[irho, i_f] -= a * b / t * np.eye(6)  # f_k+1 - f_k = b (eps_k+1 - f_k)
+        p0[irho, irho] += (1 - a) * np.eye(6)
+        self.p0 = p0
+        self.input_map = propagate(-bd)  # U (size, 3): P(K) = P0 + U K V
+        self.output_rows = np.zeros((6, size))  # V: rho_k
+        self.output_rows[:, irho] = np.eye(6)
+
+    def matrix(self, gain_matrix) -> np.ndarray:
+        """P(K): the augmented state's map over one control period."""
+        return self.p0 + self.input_map @ np.asarray(gain_matrix, dtype=float) @ self.output_rows
+
+    def spectral_radius(self, gain_matrix) -> float:
+        """max |z| of P(K) (< 1: the sampled linear loop is stable)."""
+        return float(np.max(np.abs(np.linalg.eigvals(self.matrix(gain_matrix)))))
+
+    def modes(self, gain_matrix, min_hz: float = 2.0):
+        """(z, s, right, left): the oscillatory eigenvalues of P(K) with 2 pi min_hz < Im s < 0.9 pi / T, where
+        s = log(z) / T is their continuous-time equivalent, by natural frequency |s|, with right and left
+        eigenvectors."""
+        z, right = np.linalg.eig(self.matrix(gain_matrix))
+        left = np.linalg.inv(right)
+        with np.errstate(divide="ignore", invalid="ignore"):  # z = 0: the measured blocks' deadbeat part
+            s = np.log(z.astype(complex)) / self.period_s
+        keep = np.nonzero((s.imag > 2 * np.pi * min_hz) & (s.imag < 0.9 * np.pi / self.period_s))[0]
+        keep = keep[np.argsort(np.abs(s[keep]))]
+        return z[keep], s[keep], right[:, keep], left[keep, :]
+
+    def damping_ratios(self, gain_matrix, min_hz: float = 2.0):
+        """(frequency Hz, damping ratio) of the oscillatory modes of P(K), by frequency."""
+        _, s, _, _ = self.modes(gain_matrix, min_hz)
+        return np.abs(s) / (2 * np.pi), -s.real / np.abs(s)
+
+
 def elastic_modes(a: np.ndarray, min_hz: float = 2.0):
-    """Eigenvalues (upper half-plane, above ``min_hz``) by frequency, with right and left eigenvectors."""
+    """Eigenvalues of a continuous-time A (upper half-plane, above ``min_hz``) by frequency, with right and left
+    eigenvectors."""
     s, right = np.linalg.eig(a)
     left = np.linalg.inv(right)  # rows: left eigenvectors with psi^H phi = 1 (as rows of V^-1)
     keep = np.nonzero((s.imag > 2 * np.pi * min_hz))[0]
@@ -76,78 +193,94 @@ def elastic_modes(a: np.ndarray, min_hz: float = 2.0):
 
 
 def damping_ratios(a: np.ndarray, min_hz: float = 2.0):
-    """(frequency Hz, damping ratio) of the oscillatory modes of ``a`` above ``min_hz``, by frequency."""
+    """(frequency Hz, damping ratio) of the oscillatory modes of a continuous-time ``a`` above ``min_hz``."""
     s, _, _ = elastic_modes(a, min_hz)
     return np.abs(s) / (2 * np.pi), -s.real / np.abs(s)
 
 
-def design_strain_damping(lin, link, kp_Nm_rad, kd_Nm_s_rad, mode=None, gain: float | None = None,
-                          margin: float = 0.5):
-    """The strain-rate feedback K (3, 6) of the module docstring for the servo loop of the linearised robot.
+def damping_ratio(z, period_s: float) -> float:
+    """The damping ratio of the sampled eigenvalue z (s = log(z) / T)."""
+    s = np.log(complex(z)) / period_s
+    return float(-s.real / abs(s))
+
+
+def follow(tracked, eigenvalues):
+    """Each of ``tracked`` replaced by the nearest of ``eigenvalues`` not taken yet (a continuation step)."""
+    free = list(eigenvalues)
+    out = []
+    for z0 in tracked:
+        j = int(np.argmin(np.abs(np.asarray(free) - z0)))
+        out.append(free.pop(j))
+    return out
+
+
+def design_strain_damping(loop: SampledServoLoop, mode="first", gain: float | None = None, margin: float = 0.5):
+    """The strain-rate feedback K (3, 6) of the module docstring on the sampled servo loop ``loop``.
 
     Parameters
     ----------
-    lin : LinearizedRobot
-    link : FlexibleLinkModel
-        Gives the gauges' strain rows.
-    kp_Nm_rad, kd_Nm_s_rad : float or (3,)
-        The servo's PD (equivalent drive stiffness and damping).
-    mode : int, optional
-        Which oscillatory mode (index by frequency, above 2 Hz) to damp; default the least damped one below
-        :data:`MAX_TARGET_HZ`.
+    loop : SampledServoLoop
+        The linearised robot under the sampled servo.
+    mode : int or "first" or None
+        Which oscillatory mode of the servo loop (index by frequency, above 2 Hz) to damp; "first": the lowest
+        damped less than :data:`LIGHT_DAMPING`; None: the least damped one below :data:`MAX_TARGET_HZ`.
     gain : float, optional
-        g; default: ``margin`` times the largest of 1, 2, 4, ... (times a unit scale) with every closed-loop
-        eigenvalue stable.
+        g (K = g times the unit direction); default: the gain of the sequence with the best least damping of
+        the target's group (their eigenvalues followed from gain to gain), capped at ``margin`` times the first
+        gain that destabilises P(K).
+    margin : float
+        The cap as a fraction of the stability limit (1/2: a gain margin of 2).
 
     Returns
     -------
-    K : (3, 6), closed-loop A (the servo and the damping), the servo-only A.
+    K : (3, 6), N m s; the target's index in :meth:`SampledServoLoop.modes`; the stability limit g_max (inf if
+    none was found on the sequence) and the chosen g.
     """
-    a_servo = servo_closed_loop(lin, kp_Nm_rad, kd_Nm_s_rad)
-    nz = lin.mass.shape[0]
-    c_rate = np.zeros((6, 2 * nz))
-    c_rate[:, nz:] = strain_rows(lin, link)
-    s, right, left = elastic_modes(a_servo)
-    if mode is None:  # the least damped oscillatory mode below MAX_TARGET_HZ
-        zeta = np.where(np.abs(s) < 2 * np.pi * MAX_TARGET_HZ, -s.real / np.abs(s), np.inf)
-        mode = int(np.argmin(zeta))
-    elif mode == "first":  # the lowest oscillatory mode damped less than LIGHT_DAMPING
-        mode = int(np.nonzero(-s.real / np.abs(s) < LIGHT_DAMPING)[0][0])
-    # the target mode and its partners of (nearly) the same frequency: the symmetric robot's modes come in pairs,
-    # and first-order perturbation of a double eigenvalue acts on its two-dimensional eigenspace
+    zero = np.zeros((3, 6))
+    z, s, right, left = loop.modes(zero)
+    zeta = -s.real / np.abs(s)
+    if mode is None:
+        mode = int(np.argmin(np.where(np.abs(s) < 2 * np.pi * MAX_TARGET_HZ, zeta, np.inf)))
+    elif mode == "first":
+        gains = np.array([np.linalg.norm(left[k] @ loop.input_map) * np.linalg.norm(loop.output_rows @ right[:, k])
+                          for k in range(len(s))])
+        light = np.nonzero((zeta < LIGHT_DAMPING) & (gains >= REACH * gains.max()))[0]
+        if not len(light):
+            raise FlexrobotError(f"strain damping: no oscillatory mode damped less than {LIGHT_DAMPING}")
+        mode = int(light[0])
     f_target = abs(s[mode])
-    group = np.nonzero(np.abs(np.abs(s) - f_target) < PAIR_TOLERANCE * f_target)[0]
+    band = np.nonzero(np.abs(np.abs(s) - f_target) < BAND * f_target)[0]
+    reach = {k: np.linalg.norm(left[k] @ loop.input_map) * np.linalg.norm(loop.output_rows @ right[:, k]) for k in band}
+    # the band's modes the feedback reaches (the others, e.g. the 78 Hz mode the drives barely move, are left out
+    # of the direction and of the band's damping measure)
+    group = [k for k in band if reach[k] >= REACH * max(reach.values())]
     direction = np.zeros((3, 6))
     for k in group:
-        b = left[k] @ lin.B  # psi^H B (3,)
-        c = c_rate @ right[:, k]  # (6,)
-        term = np.real(np.outer(np.conj(b), np.conj(c)))
+        b = left[k] @ loop.input_map  # psi^H U (3,)
+        c = loop.output_rows @ right[:, k]  # V phi (6,)
+        term = -np.real(np.conj(z[k]) * np.outer(b, c))  # d|z_k| / dK_ij = Re(conj(z_k) b_i c_j) / |z_k|
         direction += term / np.linalg.norm(term)
     direction /= np.linalg.norm(direction)
-
-    def closed(g):
-        return a_servo - lin.B @ (g * direction) @ c_rate
-
-    def band_damping(a):  # the least damping ratio of the eigenvalues near the target frequency
-        eig = np.linalg.eigvals(a)
-        near = eig[(eig.imag > 0) & (np.abs(np.abs(eig) - f_target) < BAND * f_target)]
-        return float(np.min(-near.real / np.abs(near))) if len(near) else 1.0
-
+    limit = np.inf
     if gain is None:
-        # a geometric sequence of gains (from one that moves the target by ~0.01 1/s to first order) until an
-        # eigenvalue leaves the left half-plane; keep the gain with the best damping near the target
-        b = left[mode] @ lin.B
-        unit = 1.0 / max(abs(b @ direction @ (c_rate @ right[:, mode])), 1e-300)
-        best, gain, g, worse = band_damping(a_servo), 0.0, 0.01 * unit, 0
+        # a geometric sequence from a gain that moves the target by ~1e-4 of |z| to first order, following the
+        # group's eigenvalues from gain to gain (nearest neighbour), until P(K) has an eigenvalue outside the unit
+        # circle; keep the gain with the best least damping of the group below half that limit
+        b = left[mode] @ loop.input_map
+        unit = 1.0 / max(abs(b @ direction @ (loop.output_rows @ right[:, mode])), 1e-300)
+        tracked, g, candidates = [z[k] for k in group], 1e-4 * unit, []
         for _ in range(STEPS):
-            a = closed(g)
-            if np.max(np.linalg.eigvals(a).real) >= 0.0 or worse == PATIENCE:
+            eig = np.linalg.eigvals(loop.matrix(g * direction))
+            if np.max(np.abs(eig)) >= 1.0:
+                limit = g
                 break
-            zeta = band_damping(a)
-            best, gain, worse = (zeta, g, 0) if zeta > best else (best, gain, worse + 1)
+            tracked = follow(tracked, eig)
+            candidates.append((min(damping_ratio(zk, loop.period_s) for zk in tracked), g))
             g *= GAIN_RATIO
-        gain *= margin
-    return gain * direction, closed(gain), a_servo, mode
+        start = min(damping_ratio(z[k], loop.period_s) for k in group)
+        best = max([c for c in candidates if c[1] <= margin * limit], default=(start, 0.0))
+        gain = best[1] if best[0] > start else 0.0
+    return gain * direction, mode, limit, gain
 
 
 class StrainRateDamping:

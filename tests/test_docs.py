@@ -24,7 +24,6 @@ NOT_YET_DOCUMENTED = (
     "flexrobot.inverse_dynamics",
     "flexrobot.control",
     "flexrobot.experiments.control",
-    "flexrobot.experiments.vibration_control",
     "flexrobot.experiments.vibration",
     "flexrobot.experiments.control_runs",
 )

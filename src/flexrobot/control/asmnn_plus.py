@@ -31,6 +31,14 @@ from .payload_id import (DEFAULT_GAMMA_PREDICTION_1_S, DEFAULT_GAMMA_TRACKING, D
                          PayloadEstimator, ReferencePrediction)
 from .active_damping import StrainRateDamping
 
+#: The boundary layer of the switching term (rad/s), ten times the ASMNN's: inside the layer k1 s / phi is a linear
+#: gain k1 / phi on s (60 1/s with the ASMNN's 0.05 rad/s, on top of k2 = 95 1/s) that feeds the encoders' rate
+#: noise into the torque; the identification makes the tracking accurate enough to stay inside the layer, and the
+#: noise torque (1.1 against 0.6 N m RMS above 5 Hz, smc-id against smc-bl at k = 3) doubled the links' tip
+#: vibration above 150 Hz (16 against 7 um; 1.3 um for both without sensor noise, measured). With 0.5 rad/s the
+#: layer adds 6 1/s; the payload is carried by the model, not by the switching term.
+PLUS_BOUNDARY_LAYER_RAD_S = 0.5
+
 
 class ASMNNPlus(ASMNN):
     """The ASMNN with the blocks of the module docstring.
@@ -56,6 +64,8 @@ class ASMNNPlus(ASMNN):
         call (:meth:`payload_from_sag`; needs a platform measurement and the compensation), else from 0.
     gamma_prediction_1_s, gamma_tracking, mass_range_kg
         The estimator's gains and projection range (:class:`~flexrobot.control.payload_id.PayloadEstimator`).
+    boundary_layer_rad_s : float or None
+        The switching term's boundary layer (:data:`PLUS_BOUNDARY_LAYER_RAD_S`).
     **asmnn_kwargs
         The ASMNN's parameters (gains, weights, network, measurement, rate).
 
@@ -72,8 +82,8 @@ class ASMNNPlus(ASMNN):
                  initial_from_sag: bool = True,
                  gamma_prediction_1_s: float = DEFAULT_GAMMA_PREDICTION_1_S,
                  gamma_tracking: float = DEFAULT_GAMMA_TRACKING, mass_range_kg=DEFAULT_MASS_RANGE_KG,
-                 **asmnn_kwargs):
-        super().__init__(reference, model, **asmnn_kwargs)
+                 boundary_layer_rad_s=PLUS_BOUNDARY_LAYER_RAD_S, **asmnn_kwargs):
+        super().__init__(reference, model, boundary_layer_rad_s=boundary_layer_rad_s, **asmnn_kwargs)
         self.regressor = regressor
         self.known_payload_kg = payload_kg
         self.initial_from_sag = bool(initial_from_sag)

@@ -11,7 +11,7 @@ from functools import partial
 
 from .. import __version__
 from ..output import atomic_write
-from . import compare, control, model, vibration
+from . import compare, control, model, vibration, vibration_control
 from .control_runs import ControlRuns
 
 
@@ -41,6 +41,7 @@ def sections(out, progress: bool = True):
         ("model: geometric stiffening", model.stiffening_experiment),
         *[(title, partial(func, runs=runs)) for title, func in control.SECTIONS],
         *[(title, partial(func, runs=runs)) for title, func in vibration.SECTIONS],
+        *[(title, partial(func, runs=runs)) for title, func in vibration_control.SECTIONS],
         ("claims: the paper's claims beside our measured answers", partial(control.claims_section, runs=runs)),
         ("cross-check: Exudyn", compare.compare_experiment),
     ]

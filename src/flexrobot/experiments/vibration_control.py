@@ -1,38 +1,50 @@
 """Vibration and payload control beyond the paper (issue 10): ``asmnn-plus`` and its ablations against today's
-controllers, measured against the issue's targets.
+controllers, measured against the issue's targets, as report sections.
 
-The cases are sweeps of :mod:`flexrobot.sweep` (cached per case in ``out/cases``): the paper circle at k = 0, 3, 5
-for every controller of :data:`CONTROLLERS`, and the generalisation case, the pick-and-place file
-``examples/trajectories/pick_and_place.csv`` at k = 4 (a load used for no pretraining; nothing was tuned on it).
-:func:`section` writes the report's markdown (the lead wires it into the report); ``python -m
-flexrobot.experiments.vibration_control OUT`` computes and prints it.
+The paper-circle cases (k = 0, 3, 5) are the report's own (:class:`~flexrobot.experiments.control_runs.ControlRuns`:
+``asmnn-plus``, its ablations and the ``smc-*`` rows are in its every-controller group; "today's ASMNN" is the
+ASMNN pretrained at each load, its per-load-pretraining group), so the sections compute nothing new for them. The
+one case of their own is the generalisation case: the pick-and-place file ``examples/trajectories/pick_and_place.csv``
+at k = 4 (a load used for no pretraining; nothing was tuned on it), computed into the same sweep directory
+(cached there). ``python -m flexrobot.experiments.vibration_control OUT`` computes only the cases these
+sections read and prints their markdown.
 
-Figures: RMS platform error per axis for t >= 1 s and max error (mm); residual vibration (µm, t >= 1 s): the
-platform error and the tip deflections minus their 0.1 s moving average, RMS (:func:`platform_vibration_um`,
-:func:`flexrobot.metrics.vibration_um`); the payload estimate at the end and the time it first comes within 5 %
-of it (or 0.5 kg).
+Figures of a run (:func:`figures`): RMS platform error per axis for t >= 1 s and max error (mm); residual
+vibration (um, t >= 1 s): the platform error and the tip deflections minus their 0.1 s moving average, RMS
+(:func:`platform_vibration_um`, :func:`flexrobot.metrics.vibration_um`); the payload estimate at the end and the
+time it first comes within 5 % of it (or 0.5 kg).
+
+Examples
+--------
+>>> [title for title, _ in SECTIONS]
+['vibration control: asmnn-plus against the targets of issue 10', 'vibration control: tip deflection with and without (Figs. 17-19 layout)']
+>>> CONTROLLERS[0], PICK_LOAD
+('asmnn-plus', 4.0)
 """
 
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from ..control.registry import CONTROLLER_NAMES
 from ..metrics import TAIL_FROM_S, max_mm, tail_rms_mm, vibration_um
-from ..results import Results
-from ..runs import RunSpec
-from ..sweep import _case_dir, run_cases
+from ..plots import save_figure, subplots
+from ..sweep import cases, run_cases
+from .control_runs import LOADS, MASS_ERROR, ControlRuns
 
-LOADS = (0.0, 3.0, 5.0)
-#: The new controller, its ablations, and the references of the issue's targets.
-CONTROLLERS = ("asmnn-plus", "asmnn", "pid-ff") + tuple(n for n in CONTROLLER_NAMES if n.startswith("asmnn-plus-"))
+#: The new controller, its ablations and the single blocks on the sliding law (all in the report's every-controller
+#: and ablation groups).
+CONTROLLERS = ("asmnn-plus",) + tuple(n for n in CONTROLLER_NAMES if n.startswith("asmnn-plus-")) + (
+    "smc-id", "smc-deflection", "smc-damping")
+#: The references of the targets: (label, registry name, RunSpec fields of the report's case).
+REFERENCES = (("asmnn (pretrained at the load)", "asmnn", {"pretraining_load": None}), ("pid-ff", "pid-ff", {}))
 PICK_AND_PLACE = Path(__file__).resolve().parents[3] / "examples" / "trajectories" / "pick_and_place.csv"
 PICK_LOAD = 4.0
 PICK_T_END_S = 3.0
-PICK_CONTROLLERS = ("asmnn-plus", "asmnn")
 
 #: The payload estimate is "settled" within 5 % of its final value or this (kg), whichever is larger.
 SETTLE_BAND_KG = 0.5
@@ -40,10 +52,27 @@ SETTLE_BAND_KG = 0.5
 TARGET_TAIL_RMS_MM = 0.05
 TARGET_PICK_RMS_MM = 0.1
 TARGET_PICK_MAX_MM = 0.5
+AXES = "xyz"
 
 
 def platform_vibration_um(results, window_s: float = 0.1, t0_s: float = TAIL_FROM_S) -> float:
-    """RMS over the axes of the platform error minus its centred moving average over ``window_s`` (µm), t >= t0_s."""
+    """RMS over the axes of the platform error minus its centred moving average over ``window_s`` (um), t >= t0_s.
+
+    Parameters
+    ----------
+    results : Results
+        A closed-loop run.
+    window_s, t0_s : float
+        The moving average's width and the start of the interval (s).
+
+    Examples
+    --------
+    >>> from flexrobot.results import Results
+    >>> t = np.arange(2000) * 1e-3
+    >>> p = np.zeros((2000, 3)); p[:, 0] = 1e-6 * np.sin(2 * np.pi * 50.0 * t)   # 1 um at 50 Hz along X
+    >>> round(platform_vibration_um(Results(t, np.zeros((2000, 3)), p, np.zeros((2000, 3)))), 3)
+    0.408
+    """
     dev = results.deviation_mm
     dt = float(np.median(np.diff(results.t_s)))
     w = max(int(round(window_s / dt)), 1)
@@ -56,16 +85,70 @@ def platform_vibration_um(results, window_s: float = 0.1, t0_s: float = TAIL_FRO
     return 1e3 * float(np.sqrt(np.mean(out)))
 
 
-def specs():
-    """Every case: (label, RunSpec)."""
-    out = [((name, k, "paper-circle"), RunSpec(controller=name, load=k)) for k in LOADS for name in CONTROLLERS]
-    out += [((name, PICK_LOAD, "pick-and-place"), RunSpec(controller=name, load=PICK_LOAD, trajectory=str(PICK_AND_PLACE),
-                                                         t_end_s=PICK_T_END_S)) for name in PICK_CONTROLLERS]
-    return out
+def pick_and_place_spec(runs: ControlRuns, controller: str = "asmnn-plus"):
+    """The generalisation case: ``controller`` along the pick-and-place file at k = :data:`PICK_LOAD`, on the
+    report's robot and scenario (``runs.base``).
+
+    Parameters
+    ----------
+    runs : ControlRuns
+        The report's cases (its base RunSpec).
+    controller : str
+        A registry name.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> spec = pick_and_place_spec(ControlRuns(tempfile.mkdtemp(), progress=False))
+    >>> spec.controller, spec.load, spec.t_end_s
+    ('asmnn-plus', 4.0, 3.0)
+    """
+    return replace(runs.base, controller=controller, load=PICK_LOAD, trajectory=str(PICK_AND_PLACE),
+                   t_end_s=PICK_T_END_S)
+
+
+def specs(runs: ControlRuns) -> list:
+    """Every RunSpec the sections read (the report's paper-circle cases and the pick-and-place case).
+
+    Parameters
+    ----------
+    runs : ControlRuns
+        The report's cases.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> all_specs = specs(ControlRuns(tempfile.mkdtemp(), progress=False))
+    >>> len(all_specs) == len(LOADS) * (len(CONTROLLERS) + len(REFERENCES)) + 1
+    True
+    """
+    out = []
+    for k in LOADS:
+        for name in CONTROLLERS:
+            out += [spec for _, spec in cases(runs.base, controller=[name], load=[float(k)], mass_error=[MASS_ERROR])]
+        for _, name, fields in REFERENCES:
+            out += [spec for _, spec in cases(replace(runs.base, **fields), controller=[name], load=[float(k)],
+                                              mass_error=[MASS_ERROR])]
+    return out + [pick_and_place_spec(runs)]
 
 
 def figures(res) -> dict:
-    """The issue's figures of one run."""
+    """The issue's figures of one run: ``max_mm``, ``tail_rms_mm`` (3,), ``platform_vib_um``, ``tip_vib_um``,
+    ``status`` and, with an identification, ``payload_kg`` (final estimate) and ``payload_settle_s``.
+
+    Parameters
+    ----------
+    res : Results
+        A closed-loop run.
+
+    Examples
+    --------
+    >>> from flexrobot.results import Results
+    >>> t = np.arange(1500) * 1e-3
+    >>> row = figures(Results(t, np.zeros((1500, 3)), np.zeros((1500, 3)), np.zeros((1500, 3))))
+    >>> float(row["platform_vib_um"]), row["status"]
+    (0.0, 'ok')
+    """
     row = {"max_mm": max_mm(res), "tail_rms_mm": tail_rms_mm(res), "platform_vib_um": platform_vibration_um(res),
            "tip_vib_um": vibration_um(res, t0_s=TAIL_FROM_S), "status": res.info.get("status", "ok")}
     m = res.extra.get("payload_estimate_kg")
@@ -76,60 +159,224 @@ def figures(res) -> dict:
     return row
 
 
-def collect(out_dir) -> dict:
-    """label -> figures of every case computed in ``out_dir`` (missing cases left out)."""
-    out = {}
-    for label, spec in specs():
-        d = _case_dir(Path(out_dir), spec)
-        if (d / "timeseries.csv").exists():
-            out[label] = figures(Results.load(d))
-    return out
+def _pick(runs: ControlRuns):
+    """The pick-and-place run (computed into the report's sweep directory if it is not there yet)."""
+    spec = pick_and_place_spec(runs)
+    run_cases(runs.dir, [spec], workers=1, progress=False)
+    return runs.results(spec)
 
 
 def _v(x, d=3):
     return " / ".join(f"{v:.{d}f}" for v in x)
 
 
-def section(out_dir) -> str:
-    """Markdown: every case against the issue's targets (met / missed stated per figure)."""
-    rows = collect(out_dir)
-    lines = ["## Vibration suppression and payload identification (issue 10)", "",
-             "| k | trajectory | controller | max X / Y / Z (mm) | RMS t ≥ 1 s X / Y / Z (mm) | platform vib. (µm) | "
-             "tip vib. (µm) | payload estimate (kg) |", "|---|---|---|---|---|---|---|---|"]
-    for (name, k, traj), r in rows.items():
-        pay = f"{r['payload_kg']:.1f} (±5 % from {r['payload_settle_s']:.2f} s)" if "payload_kg" in r else "—"
-        lines.append(f"| {k:g} | {traj} | {name} | {_v(r['max_mm'])} | {_v(r['tail_rms_mm'])} | "
-                     f"{r['platform_vib_um']:.2f} | {r['tip_vib_um']:.2f} | {pay} |")
-    lines += ["", "Targets:"]
+def _row(label, k, traj, r, true_kg=None) -> str:
+    pay = "—"
+    if "payload_kg" in r:
+        settle = "—" if r["payload_settle_s"] is None else f"{r['payload_settle_s']:.2f} s"
+        pay = f"{r['payload_kg']:.1f}" + ("" if true_kg is None else f" (true {true_kg:.1f})") + f", ±5 % from {settle}"
+    status = "" if r["status"] == "ok" else " (diverged)"
+    return (f"| {k:g} | {traj} | {label}{status} | {_v(r['max_mm'])} | {_v(r['tail_rms_mm'])} | "
+            f"{r['platform_vib_um']:.2f} | {r['tip_vib_um']:.2f} | {pay} |")
+
+
+def _payload_kg(runs: ControlRuns, k: float) -> float:
+    return float(k) * runs.config.total_link_mass_kg
+
+
+def targets_section(out, runs: ControlRuns) -> str:
+    """Markdown: ``asmnn-plus``, its ablations and the single blocks against the issue's targets, the payload
+    estimate m_hat(t) (figure), met / missed stated per target with the figures.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory (figures in ``out/figures``).
+    runs : ControlRuns
+        The report's cases.
+
+    Returns
+    -------
+    str
+        The section's markdown.
+
+    Examples
+    --------
+    The report's cases take most of an hour (``make paper``); on a report directory that holds them:
+
+    >>> runs = ControlRuns("results/paper", progress=False)              # doctest: +SKIP
+    >>> print(targets_section(Path("results/paper"), runs).splitlines()[0])  # doctest: +SKIP
+    ## Vibration suppression and payload identification (beyond the paper, issue 10)
+    """
+    out = Path(out)
+    header = ["| k | trajectory | controller | max X / Y / Z (mm) | RMS t ≥ 1 s X / Y / Z (mm) | platform vib. (µm) | "
+              "tip vib. (µm) | payload estimate (kg) |", "|---|---|---|---|---|---|---|---|"]
+    lines = ["## Vibration suppression and payload identification (beyond the paper, issue 10)", "",
+             "`asmnn-plus`: the ASMNN (network pretrained once, without payload) with the payload identified online "
+             "(composite adaptive law), the quasi-static deflection compensation of the drive references, the "
+             "strain-rate damping of the links (root strain gauges, gain designed on the linearised robot under the "
+             "sampled servo) and a boundary layer 10× the ASMNN's (docs/control.md). Paper circle, the report's "
+             "scenario (payload unknown to the nominal model, ±10 % masses, friction, sensor noise, the gauges' "
+             "noise). Residual vibration: the platform error and the tip deflections minus their 0.1 s moving "
+             "average, RMS, t ≥ 1 s. Today's ASMNN: the ASMNN pretrained at the test load.", ""] + header
+    rows = {}
     for k in LOADS:
-        plus, asmnn, pid = (rows.get((n, k, "paper-circle")) for n in ("asmnn-plus", "asmnn", "pid-ff"))
-        if plus is None:
-            continue
-        ok = np.all(plus["tail_rms_mm"] < TARGET_TAIL_RMS_MM)
+        for label, name, fields in REFERENCES:
+            rows[(label, k)] = figures(runs.run(name, k, **fields))
+        for name in CONTROLLERS:
+            rows[(name, k)] = figures(runs.run(name, k))
+        for (label, kk), r in rows.items():
+            if kk == k:
+                lines.append(_row(label, k, "paper circle", r, _payload_kg(runs, k) if "payload_kg" in r else None))
+    pick_res = _pick(runs)
+    pick = figures(pick_res)
+    lines.append(_row("asmnn-plus", PICK_LOAD, "pick-and-place", pick, _payload_kg(runs, PICK_LOAD)))
+    lines += ["", f"(Pick-and-place: `{PICK_AND_PLACE.name}`, {PICK_T_END_S:g} s, k = {PICK_LOAD:g}, a load no network "
+              "was pretrained on; nothing was tuned on this file.)", "", "Targets:"]
+    today, pid = REFERENCES[0][0], REFERENCES[1][0]
+    for k in LOADS:
+        plus, asmnn, pidr = rows[("asmnn-plus", k)], rows[(today, k)], rows[(pid, k)]
+        ok = bool(np.all(plus["tail_rms_mm"] < TARGET_TAIL_RMS_MM))
         lines.append(f"* k = {k:g}: RMS t ≥ 1 s {_v(plus['tail_rms_mm'])} mm, target < {TARGET_TAIL_RMS_MM} on every "
                      f"axis: **{'met' if ok else 'missed'}**.")
-        if asmnn is not None:
-            ok = np.all(plus["max_mm"] <= asmnn["max_mm"] * 1.0001)
-            lines.append(f"  Max {_v(plus['max_mm'])} mm vs today's ASMNN {_v(asmnn['max_mm'])}: **{'met' if ok else 'missed'}**.")
-            for key, what in (("platform_vib_um", "platform"), ("tip_vib_um", "tips")):
-                ok = plus[key] <= 0.5 * asmnn[key] and (pid is None or plus[key] <= pid[key])
-                ref = f"ASMNN {asmnn[key]:.2f}" + (f", pid-ff {pid[key]:.2f}" if pid is not None else "")
-                lines.append(f"  Residual vibration ({what}) {plus[key]:.2f} µm vs ≤ ½ {ref}: **{'met' if ok else 'missed'}**.")
-    pick = rows.get(("asmnn-plus", PICK_LOAD, "pick-and-place"))
-    if pick is not None:
-        ok = np.all(pick["tail_rms_mm"] < TARGET_PICK_RMS_MM) and np.all(pick["max_mm"] < TARGET_PICK_MAX_MM)
-        lines.append(f"* Pick-and-place at k = {PICK_LOAD:g} (never trained or tuned on): RMS t ≥ 1 s "
-                     f"{_v(pick['tail_rms_mm'])} mm (< {TARGET_PICK_RMS_MM}), max {_v(pick['max_mm'])} mm "
-                     f"(< {TARGET_PICK_MAX_MM}): **{'met' if ok else 'missed'}**.")
+        ok = bool(np.all(plus["max_mm"] <= asmnn["max_mm"] * 1.0001))
+        lines.append(f"  Max {_v(plus['max_mm'])} mm vs today's ASMNN {_v(asmnn['max_mm'])}: **{'met' if ok else 'missed'}**.")
+        for key, what in (("platform_vib_um", "platform"), ("tip_vib_um", "tips")):
+            ok = plus[key] <= 0.5 * asmnn[key] and plus[key] <= pidr[key]
+            lines.append(f"  Residual vibration ({what}) {plus[key]:.2f} µm vs ≤ ½ today's ASMNN's {asmnn[key]:.2f} and "
+                         f"≤ pid-ff's {pidr[key]:.2f}: **{'met' if ok else 'missed'}**.")
+    ok = bool(np.all(pick["tail_rms_mm"] < TARGET_PICK_RMS_MM) and np.all(pick["max_mm"] < TARGET_PICK_MAX_MM))
+    lines.append(f"* Pick-and-place at k = {PICK_LOAD:g}: RMS t ≥ 1 s {_v(pick['tail_rms_mm'])} mm "
+                 f"(< {TARGET_PICK_RMS_MM}), max {_v(pick['max_mm'])} mm (< {TARGET_PICK_MAX_MM}): "
+                 f"**{'met' if ok else 'missed'}**.")
+    lines += ["", "Where the residual vibration comes from (measured, docs/control.md): at t ≥ 1 s the tip vibration of "
+              "the stiff loops is the sensors' noise fed through the feedback gains into the torque, most of its power "
+              "above 150 Hz (the links' higher modes), beyond the drives' reach for damping; without sensor noise "
+              "it is 1.3 µm for the sliding loop with or without identification (7.1 and 16 µm with noise)."]
+    fig, ax = subplots(1, 1, figsize=(8, 4))
+    for k in LOADS:
+        r = runs.run("asmnn-plus", k)
+        if "payload_estimate_kg" in r.extra:
+            line, = ax.plot(r.t_s, r.extra["payload_estimate_kg"], lw=1.0, label=f"paper circle, k = {k:g}")
+            ax.axhline(_payload_kg(runs, k), color=line.get_color(), ls=":", lw=0.8)
+    if "payload_estimate_kg" in pick_res.extra:
+        line, = ax.plot(pick_res.t_s, pick_res.extra["payload_estimate_kg"], lw=1.0, label=f"pick-and-place, k = {PICK_LOAD:g}")
+        ax.axhline(_payload_kg(runs, PICK_LOAD), color=line.get_color(), ls=":", lw=0.8)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("payload estimate m̂ (kg); dotted: true")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title("asmnn-plus: the identified payload")
+    save_figure(fig, out / "figures" / "vibration_control_payload.png")
+    lines += ["", "![payload estimate](figures/vibration_control_payload.png)", ""]
     return "\n".join(lines) + "\n"
 
 
+#: The with / without curves of the tip-deflection figures: (label, registry name, RunSpec fields, line style).
+WITH_WITHOUT = (("today's ASMNN (pretrained at the load)", "asmnn", {"pretraining_load": None}, "--"),
+                ("asmnn-plus without the damping", "asmnn-plus-no-damping", {}, ":"),
+                ("asmnn-plus", "asmnn-plus", {}, "-"))
+
+
+def tip_section(out, runs: ControlRuns) -> str:
+    """Markdown and figures: each driven link's tip deflection per global axis (paper Figs. 17-19 layout), today's
+    ASMNN against ``asmnn-plus`` without and with its damping, at k = 0, 3, 5.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory (figures in ``out/figures``).
+    runs : ControlRuns
+        The report's cases.
+
+    Returns
+    -------
+    str
+        The section's markdown.
+
+    Examples
+    --------
+    On a report directory that holds the report's cases (``make paper``):
+
+    >>> runs = ControlRuns("results/paper", progress=False)          # doctest: +SKIP
+    >>> print(tip_section(Path("results/paper"), runs).splitlines()[0])  # doctest: +SKIP
+    ## Tip deflection with and without the vibration control (Figs. 17-19 layout, issue 10)
+    """
+    out = Path(out)
+    lines = ["## Tip deflection with and without the vibration control (Figs. 17-19 layout, issue 10)", "",
+             "Each driven link's tip elastic deflection along X / Y / Z, paper circle: " +
+             ", ".join(label for label, *_ in WITH_WITHOUT) + ". Per-axis residual vibration: RMS over the chains "
+             "of the deflection minus its 0.1 s moving average, t ≥ 1 s.", "",
+             "| k | run | tip vibration X / Y / Z (µm) | largest tip deflection X / Y / Z (µm) |", "|---|---|---|---|"]
+    for k in LOADS:
+        results = [(label, runs.run(name, k, **fields), style) for label, name, fields, style in WITH_WITHOUT]
+        fig, axes = subplots(3, 3, figsize=(11, 8), sharex=True)
+        for label, r, style in results:
+            vib, peak = [], []
+            for j, axis in enumerate(AXES):
+                parts = []
+                for i in range(3):
+                    y = r.extra.get(f"tip_deflection{i + 1}_{axis}_m")
+                    if y is None:
+                        continue
+                    axes[i, j].plot(r.t_s, 1e6 * y, style, lw=0.8, label=label)
+                    w = 100
+                    smooth = np.convolve(np.pad(y, (w // 2, w - 1 - w // 2), mode="edge"), np.ones(w) / w, mode="valid")
+                    parts.append((y - smooth)[r.t_s >= TAIL_FROM_S])
+                vib.append(1e6 * float(np.sqrt(np.mean(np.square(parts)))) if parts else float("nan"))
+                peak.append(max((1e6 * float(np.max(np.abs(r.extra[f"tip_deflection{i + 1}_{axis}_m"])))
+                                 for i in range(3) if f"tip_deflection{i + 1}_{axis}_m" in r.extra), default=float("nan")))
+            lines.append(f"| {k:g} | {label} | {_v(vib, 2)} | {_v(peak, 1)} |")
+        for i in range(3):
+            for j, axis in enumerate(AXES):
+                axes[i, j].set_ylabel(f"chain {i + 1} tip {axis.upper()} (µm)")
+                axes[i, j].grid(True, alpha=0.3)
+        for j in range(3):
+            axes[-1, j].set_xlabel("time t (s)")
+        axes[0, 0].legend(fontsize=6)
+        fig.suptitle(f"Tip elastic deflection per axis with and without the vibration control, k = {k:g}")
+        save_figure(fig, out / "figures" / f"vibration_control_tip_xyz_k{k:g}.png")
+    lines.append("")
+    for k in LOADS:
+        lines += [f"![tip deflection with and without, k = {k:g}](figures/vibration_control_tip_xyz_k{k:g}.png)", ""]
+    return "\n".join(lines) + "\n"
+
+
+#: (title, function(out, runs) -> markdown) of the sections, in report order.
+SECTIONS = [
+    ("vibration control: asmnn-plus against the targets of issue 10", targets_section),
+    ("vibration control: tip deflection with and without (Figs. 17-19 layout)", tip_section),
+]
+
+
 def main(argv=None) -> int:
+    """``python -m flexrobot.experiments.vibration_control [OUT]``: compute the sections' cases (only those) into
+    ``OUT/sweeps`` (default ``results/vibration_control``), write the figures and print the markdown.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The command line (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status (0).
+
+    Examples
+    --------
+    The sections' cases only (about 40 closed-loop runs; the report shares them):
+
+    >>> main(["results/vibration_control"])   # doctest: +SKIP
+    0
+    """
     argv = sys.argv[1:] if argv is None else argv
     out = Path(argv[0] if argv else "results/vibration_control")
-    only = set(argv[1].split(",")) if len(argv) > 1 else None
-    run_cases(out, [s for label, s in specs() if only is None or label[0] in only])
-    print(section(out))
+    (out / "figures").mkdir(parents=True, exist_ok=True)
+    runs = ControlRuns(out)
+    run_cases(runs.dir, specs(runs), runs.workers, progress=True)
+    for _, func in SECTIONS:
+        print(func(out, runs))
     return 0
 
 

@@ -31,13 +31,15 @@ from .payload_id import (DEFAULT_GAMMA_PREDICTION_1_S, DEFAULT_GAMMA_TRACKING, D
                          PayloadEstimator, ReferencePrediction)
 from .active_damping import StrainRateDamping
 
-#: The boundary layer of the switching term (rad/s), ten times the ASMNN's: inside the layer k1 s / phi is a linear
+#: The boundary layer of the switching term (rad/s), three times the ASMNN's: inside the layer k1 s / phi is a linear
 #: gain k1 / phi on s (60 1/s with the ASMNN's 0.05 rad/s, on top of k2 = 95 1/s) that feeds the encoders' rate
 #: noise into the torque; the identification makes the tracking accurate enough to stay inside the layer, and the
 #: noise torque (1.1 against 0.6 N m RMS above 5 Hz, smc-id against smc-bl at k = 3) doubled the links' tip
-#: vibration above 150 Hz (16 against 7 um; 1.3 um for both without sensor noise, measured). With 0.5 rad/s the
-#: layer adds 6 1/s; the payload is carried by the model, not by the switching term.
-PLUS_BOUNDARY_LAYER_RAD_S = 0.5
+#: vibration above 150 Hz (16 against 7 um; 1.3 um for both without sensor noise, measured). The layer's gain also
+#: damps the payload's low-frequency ripple of the platform, so it is not removed: measured on the paper circle
+#: (asmnn-plus, k = 3 / 5, tips and platform in um): phi = 0.05: 16.4 / 20.5 and 1.20 / 1.75; 0.15: 6.7 / 6.9 and
+#: 1.47 / 2.43; 0.5: 6.2 / 6.4 and 1.60 / 3.16 (docs/control.md).
+PLUS_BOUNDARY_LAYER_RAD_S = 0.15
 
 
 class ASMNNPlus(ASMNN):

@@ -215,7 +215,7 @@ def targets_section(out, runs: ControlRuns) -> str:
              "`asmnn-plus`: the ASMNN (network pretrained once, without payload) with the payload identified online "
              "(composite adaptive law), the quasi-static deflection compensation of the drive references, the "
              "strain-rate damping of the links (root strain gauges, gain designed on the linearised robot under the "
-             "sampled servo) and a boundary layer 10× the ASMNN's (docs/control.md). Paper circle, the report's "
+             "sampled servo) and a boundary layer 3× the ASMNN's (docs/control.md). Paper circle, the report's "
              "scenario (payload unknown to the nominal model, ±10 % masses, friction, sensor noise, the gauges' "
              "noise). Residual vibration: the platform error and the tip deflections minus their 0.1 s moving "
              "average, RMS, t ≥ 1 s. Today's ASMNN: the ASMNN pretrained at the test load.", ""] + header

@@ -30,16 +30,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control.registry import CONTROLLER_NAMES
+from ..control.asmnn_plus import ASMNNPlus
+from ..control.registry import CONTROLLERS as REGISTRY
 from ..metrics import TAIL_FROM_S, max_mm, tail_rms_mm, vibration_um
 from ..plots import save_figure, subplots
 from ..sweep import cases, run_cases
 from .control_runs import LOADS, MASS_ERROR, ControlRuns
 
-#: The new controller, its ablations and the single blocks on the sliding law (all in the report's every-controller
-#: and ablation groups).
-CONTROLLERS = ("asmnn-plus",) + tuple(n for n in CONTROLLER_NAMES if n.startswith("asmnn-plus-")) + (
-    "smc-id", "smc-deflection", "smc-damping")
+#: The new controller, its ablations and the single blocks on the sliding law: the registry's rows of ASMNNPlus (all in
+#: the report's every-controller and ablation groups).
+CONTROLLERS = tuple(n for n, row in REGISTRY.items() if row.cls is ASMNNPlus)
 #: The references of the targets: (label, registry name, RunSpec fields of the report's case).
 REFERENCES = (("asmnn (pretrained at the load)", "asmnn", {"pretraining_load": None}), ("pid-ff", "pid-ff", {}))
 PICK_AND_PLACE = Path(__file__).resolve().parents[3] / "examples" / "trajectories" / "pick_and_place.csv"

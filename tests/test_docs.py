@@ -18,7 +18,6 @@ import flexrobot
 #: this tuple is emptied then. A module here is skipped with everything under it ("a.b" covers "a.b.c").
 NOT_YET_DOCUMENTED = (
     "flexrobot.experiments.control",
-    "flexrobot.experiments.vibration_control",
     "flexrobot.experiments.vibration",
     "flexrobot.experiments.control_runs",
 )

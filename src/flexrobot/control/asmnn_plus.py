@@ -31,6 +31,16 @@ from .payload_id import (DEFAULT_GAMMA_PREDICTION_1_S, DEFAULT_GAMMA_TRACKING, D
                          PayloadEstimator, ReferencePrediction)
 from .active_damping import StrainRateDamping
 
+#: The boundary layer of the switching term (rad/s), three times the ASMNN's: inside the layer k1 s / phi is a linear
+#: gain k1 / phi on s (60 1/s with the ASMNN's 0.05 rad/s, on top of k2 = 95 1/s) that feeds the encoders' rate
+#: noise into the torque; the identification makes the tracking accurate enough to stay inside the layer, and the
+#: noise torque (1.1 against 0.6 N m RMS above 5 Hz, smc-id against smc-bl at k = 3) doubled the links' tip
+#: vibration above 150 Hz (16 against 7 um; 1.3 um for both without sensor noise, measured). The layer's gain also
+#: damps the payload's low-frequency ripple of the platform, so it is not removed: measured on the paper circle
+#: (asmnn-plus, k = 3 / 5, tips and platform in um): phi = 0.05: 16.4 / 20.5 and 1.20 / 1.75; 0.15: 6.7 / 6.9 and
+#: 1.47 / 2.43; 0.5: 6.2 / 6.4 and 1.60 / 3.16 (docs/control.md).
+PLUS_BOUNDARY_LAYER_RAD_S = 0.15
+
 
 class ASMNNPlus(ASMNN):
     """The ASMNN with the blocks of the module docstring.
@@ -56,6 +66,8 @@ class ASMNNPlus(ASMNN):
         call (:meth:`payload_from_sag`; needs a platform measurement and the compensation), else from 0.
     gamma_prediction_1_s, gamma_tracking, mass_range_kg
         The estimator's gains and projection range (:class:`~flexrobot.control.payload_id.PayloadEstimator`).
+    boundary_layer_rad_s : float or None
+        The switching term's boundary layer (:data:`PLUS_BOUNDARY_LAYER_RAD_S`).
     **asmnn_kwargs
         The ASMNN's parameters (gains, weights, network, measurement, rate).
 
@@ -92,8 +104,8 @@ class ASMNNPlus(ASMNN):
                  initial_from_sag: bool = True,
                  gamma_prediction_1_s: float = DEFAULT_GAMMA_PREDICTION_1_S,
                  gamma_tracking: float = DEFAULT_GAMMA_TRACKING, mass_range_kg=DEFAULT_MASS_RANGE_KG,
-                 **asmnn_kwargs):
-        super().__init__(reference, model, **asmnn_kwargs)
+                 boundary_layer_rad_s=PLUS_BOUNDARY_LAYER_RAD_S, **asmnn_kwargs):
+        super().__init__(reference, model, boundary_layer_rad_s=boundary_layer_rad_s, **asmnn_kwargs)
         self.regressor = regressor
         self.known_payload_kg = payload_kg
         self.initial_from_sag = bool(initial_from_sag)
@@ -205,8 +217,8 @@ class ASMNNPlus(ASMNN):
 
     def payload_from_sag(self, t_s: float, measurement) -> float | None:
         """The payload (kg) from the platform's elastic sag at rest (least squares on the drive-space sag):
-        with the drives at the rigid IK, J (P - P_d) = -(offset_0 + m d), d the compensation's offset per kg
-        (linear in the mass); None without a platform measurement or a compensation.
+        with the drives at the rigid IK plus delta, J (P - P_d) - delta = -(offset_0 + m d), d the compensation's
+        offset per kg (linear in the mass); None without a platform measurement or a compensation.
 
         Parameters
         ----------
@@ -241,13 +253,17 @@ class ASMNNPlus(ASMNN):
         >>> at_rest = Measurement(0.0, theta, theta_dot, platform_m=reference.task(0.0)[0] - sag)
         >>> round(plus.payload_from_sag(0.0, at_rest), 6)   # kg: the payload that sags the platform so
         10.8
+        >>> compensated = Measurement(0.0, theta + compensation.offset(0.0, 10.8)[0], theta_dot,
+        ...                           platform_m=reference.task(0.0)[0])   # drives compensated, platform on P_d
+        >>> round(plus.payload_from_sag(0.0, compensated), 6)
+        10.8
         """
         comp = getattr(self.reference, "compensation", None)
         if comp is None or measurement.platform_m is None:
             return None
         p_d = self.base_reference.task(t_s)[0]
         sag = self.base_reference.drive_jacobian(t_s) @ (measurement.platform_m - p_d)
-        sag += measurement.theta1_rad - self.base_reference.joint(t_s)[0]  # drives not exactly at the rigid IK
+        sag -= measurement.theta1_rad - self.base_reference.joint(t_s)[0]  # the drives' own rigid motion, J^-1 delta
         off0 = comp.offset(t_s, 0.0)[0]
         per_kg = (comp.offset(t_s, comp.reference_mass_kg)[0] - off0) / comp.reference_mass_kg
         return float(-(sag + off0) @ per_kg / (per_kg @ per_kg))

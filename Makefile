@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: test paper bench clean
+.PHONY: test coverage paper bench clean
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (set PYTHON=...)"; exit 2; }
@@ -15,6 +15,11 @@ $(STAMP): pyproject.toml
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# line coverage of the package (the whole suite, in parallel), then the same without experiments/ (>= 90 %)
+coverage: $(STAMP)
+	$(BIN)/python -m pytest -q --cov=flexrobot --cov-report=term
+	$(BIN)/python -m coverage report --omit='*/experiments/*' --skip-covered --fail-under=90
 
 paper: $(STAMP)
 	$(BIN)/flexrobot paper --out results/paper

@@ -21,17 +21,25 @@ def flexible_circle():
     return PrescribedDriveRun(CFG, smooth_circle(), 3.5).run()
 
 
-def test_constraint_violation_stays_below_1e_9_m(flexible_circle):
-    assert flexible_circle.extra["constraint_error_m"].max() < 1e-9
+def test_constraint_error_is_earned_by_newton_not_by_its_stopping_rule(flexible_circle):
+    """The stopping rule only demands max |Phi| <= 10 tol at the iterate before the last correction; the
+    closure after it is what the Newton iteration earns. With a loose tol = 1e-6 (the rule accepts 1e-5 m)
+    a correct iteration still closes the loop to 8.0e-10 m over 0.5 s (a half-step on the closure, say, would
+    not); at the default tol = 1e-10 it is at round-off, 1.2e-13 m over 3.5 s. The bounds are ~2x these."""
+    assert flexible_circle.extra["constraint_error_m"].max() < 3e-13
     assert len(flexible_circle.t_s) == 3501
+    loose = PrescribedDriveRun(CFG, smooth_circle(), 0.5, options=RunOptions(newton_tol=1e-6)).run()
+    assert loose.extra["constraint_error_m"].max() < 1.6e-9
 
 
 def test_torques_in_the_spec_range_and_elastic_deviation_small(flexible_circle):
     tau = flexible_circle.tau_Nm
     assert np.all(tau[0] > -14.5) and np.all(tau[0] < -10.0)  # SPEC: about -14 to -10 N m at rest
     assert np.all(tau < 0)
+    # unloaded, the elastic deviation is some hundredths of a mm: observed 0.0184 / 0.0143 / 0.0142 mm (X/Y/Z).
+    # It scales as 1/E: the window (0.7-1.4 x) refuses a doubled or a halved stiffness.
     dev = np.abs(flexible_circle.deviation_mm).max(axis=0)
-    assert np.all(dev > 1e-3) and np.all(dev < 0.2)  # unloaded: elastic deviation of some hundredths of mm
+    np.testing.assert_allclose(dev, [0.0184, 0.0143, 0.0142], rtol=0.3)
 
 
 def test_rigid_multipliers_equal_virtual_work_torques():

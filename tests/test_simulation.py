@@ -14,9 +14,13 @@ from flexrobot.simulation import closed_loop
 
 T_END_S = 0.2
 
-# the error bound of each controller over the first 0.2 s (mm): the paper-gain PID sags under gravity,
-# the feedforward alone drifts; the others stay within the velocity jump's transient
-BOUND_MM = {"feedforward": 60.0, "pid": 40.0, "pid-ff": 15.0}
+# observed over the first 0.2 s (mm): the peak platform error, and the peak over the last 50 ms. The paper-gain
+# PID sags under gravity and the feedforward alone drifts (their errors still grow at 0.2 s); every other law
+# is within the velocity jump's transient (0.84 mm) and has removed it by 0.15 s. The bounds are twice these.
+OBSERVED_MM = {"feedforward": (36.1, 36.1), "pid": (18.4, 18.4), "pid-ff": (2.96, 2.90), "ctc": (0.843, 0.052),
+               "smc": (0.847, 0.029), "smc-bl": (0.847, 0.057), "asmnn": (0.845, 0.037),
+               "asmnn-no-network": (0.847, 0.057), "asmnn-no-pretrain": (0.845, 0.037),
+               "asmnn-no-sliding": (0.875, 0.057), "asmnn-pure": (0.845, 0.021), "smc-id": (0.847, 0.057)}
 
 
 class Spy:
@@ -56,12 +60,12 @@ def test_every_controller_closes_the_loop_on_the_flexible_plant(name):
     assert res.info["status"] == "ok" and len(res.t_s) == int(round(T_END_S * 1000))
     dev = np.abs(res.deviation_mm)
     assert np.all(np.isfinite(dev)) and np.all(np.isfinite(res.tau_Nm))
-    assert dev.max() < BOUND_MM.get(name, 5.0), dev.max(axis=0)
-    assert np.abs(res.tau_Nm).max() < 500.0
+    peak, late = OBSERVED_MM[name]
+    assert dev.max() < 2.0 * peak, dev.max(axis=0)
+    assert dev[-50:].max() < 2.0 * late
+    assert np.abs(res.tau_Nm).max() < 135.0  # N m; observed 14.7 (feedforward) to 66.1
     # an encoder controller is handed no platform measurement
     assert all(m.platform_m is None and m.error_rad is not None for _, m in spy.seen)
-    if name not in ("feedforward", "pid", "pid-ff"):
-        assert dev[-50:].max() < 3.0  # the jump's transient is over
 
 
 def test_the_loop_timing_contract():
@@ -124,8 +128,8 @@ def test_the_loop_timing_contract():
     assert [c[2][0] for c in plant.calls] == [1.0, 1.0, 0.0, 0.0, 0.0]
 
 
-@pytest.mark.parametrize("name", ["asmnn-no-pretrain", "ctc"])
-def test_an_unknown_payload_and_the_fused_measurement(name):
+@pytest.mark.parametrize("name,observed_mm", [("asmnn-no-pretrain", 5.73), ("ctc", 4.07)])
+def test_an_unknown_payload_and_the_fused_measurement(name, observed_mm):
     """Payload 3 x the links' mass on the plant, not in the nominal model; fused encoder + platform measurement."""
     run = Run(case(name, load=3.0, measurement="fused"))
     spy = Spy(run.controller)
@@ -135,8 +139,8 @@ def test_an_unknown_payload_and_the_fused_measurement(name):
     m = spy.seen[0][1]
     assert m.platform_m is not None and m.error_rad is not None
     dev = np.abs(res.deviation_mm)
-    assert np.all(np.isfinite(dev)) and dev.max() < 25.0
-    assert np.abs(res.tau_Nm).mean() > 40.0  # the payload's weight is carried
+    assert np.all(np.isfinite(dev)) and dev.max() < 2.0 * observed_mm
+    assert 40.0 < np.abs(res.tau_Nm).mean() < 130.0  # the payload's weight is carried (observed 65 N m)
 
 
 def test_the_payload_of_a_config_file_reaches_the_plant(tmp_path):

@@ -60,8 +60,9 @@ def test_a_rerun_computes_only_the_new_cases_and_a_divergence_is_kept(tmp_path, 
     case = xr.open_dataset(tmp_path / "cases" / str(ds["case"].values[1, 0]) / "results.nc", engine="h5netcdf")
     assert case.attrs["load_factor"] == 3.0 and case["tau_Nm"].attrs["units"] == "N m"
     # the payload the nominal model does not know makes the platform fall further in the first 20 ms
+    # (observed 0.085 mm unloaded, 1.44 mm with 3x payload)
     z = ds["max_dev_mm"].sel(axis="z").values
-    assert z[1, 0] > 3 * z[0, 0]
+    assert z[0, 0] < 0.17 and 0.72 < z[1, 0] < 2.9
 
 
 def test_the_same_sweep_on_a_dask_cluster(tmp_path):

@@ -61,9 +61,10 @@ def test_holding_torque_holds_the_robot_and_the_reward_is_its_documented_sum():
         _, r, terminated, truncated, step_info = env.step(hold)
     terms = step_info["reward_terms"]
     assert not terminated and not truncated
-    # at rest in the equilibrium: the error is the static sag (< 0.1 mm unloaded), no vibration
-    assert terms["tracking"] < 0.1
-    assert terms["vibration"] < 1e-3
+    # at rest in the equilibrium: the error is the static sag (observed 0.023 mm unloaded), no vibration
+    # (observed 1.8e-9: round-off)
+    assert 0.012 < terms["tracking"] < 0.046
+    assert terms["vibration"] < 4e-9
     assert r == pytest.approx(-(terms["tracking"] + 0.01 * terms["vibration"] + 0.01 * terms["torque"]))
 
 
@@ -89,7 +90,7 @@ def test_residual_on_a_registry_controller_tracks_and_frame_skip_holds_the_actio
         done = terminated or truncated
         steps += 1
     assert steps == 20 and truncated and not terminated  # 100 control periods / 5
-    assert info["reward_terms"]["tracking"] < 1.0  # mm: CTC tracks the smooth circle's start
+    assert info["reward_terms"]["tracking"] < 0.12  # mm: CTC tracks the smooth circle's start (observed 0.059)
 
 
 def test_vector_env_runs():

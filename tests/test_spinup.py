@@ -38,6 +38,7 @@ def test_stiffened_beam_stays_bounded_and_linear_diverges():
 
 
 def test_spinup_matches_exudyn_geometrically_exact_beam():
+    pytest.importorskip("exudyn")
     from flexrobot.engines.exudyn_engine import spinup_exudyn
 
     t_end = 5.0

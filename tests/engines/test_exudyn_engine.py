@@ -134,8 +134,8 @@ def test_rigid_run_outputs(rigid_run):
     # SPEC section 1: about -14 to -10 N m on the smooth-start circle without payload
     assert np.all(r.tau_Nm[0] < -10.0) and np.all(r.tau_Nm[0] > -14.5)
     assert np.all(r.tau_Nm < -9.5) and np.all(r.tau_Nm > -14.5)
-    # a rigid mechanism with prescribed drives follows the rigid IK exactly
-    assert np.max(np.abs(r.p_m - r.pd_m)) < 1e-6
+    # a rigid mechanism with prescribed drives follows the rigid IK exactly (observed 4.6e-15 m: round-off)
+    assert np.max(np.abs(r.p_m - r.pd_m)) < 1e-13
 
 
 def test_rigid_static_torque_is_virtual_work(config, rigid_run):
@@ -158,10 +158,12 @@ def test_flexible_run_close_to_rigid_with_small_sag(rigid_run, flexible_run):
     f = flexible_run
     assert f.info["rigid"] is False and f.info["elements"] == 4 and f.info["steps"] == 200
     tau_rigid = rigid_run.tau_Nm[: len(f.t_s)]
-    assert np.max(np.abs(f.tau_Nm - tau_rigid) / np.abs(tau_rigid)) < 0.02
+    # observed: torques within 1.7e-4 of the rigid ones, the platform's sag 1.79e-5 m, all of it the static
+    # sag at t = 0 on the smooth start (the bounds: 2x, and half of it for the static sag)
+    assert np.max(np.abs(f.tau_Nm - tau_rigid) / np.abs(tau_rigid)) < 3.5e-4
     sag = np.abs(f.p_m - f.pd_m)
-    assert np.max(sag) < 3e-4  # a few tenths of a millimetre at most
-    assert 5e-6 < np.max(np.abs(f.p_m[0] - f.pd_m[0]))  # the static sag is present at t = 0
+    assert np.max(sag) < 3.6e-5
+    assert 9e-6 < np.max(np.abs(f.p_m[0] - f.pd_m[0]))
     assert f.p_m[0, 2] < f.pd_m[0, 2]  # and it is downward
 
 
@@ -171,8 +173,8 @@ def test_flexible_static_sag_under_payload_converges(config):
         plant = ExudynPlant(config.with_load(3.0), elements=n)
         plant.reset(P0)
         sag[n] = plant.measure().platform_m - P0
-    assert -5e-4 < sag[4][2] < -1e-4  # a few tenths of a mm at 3x payload (SPEC section 2)
-    assert np.max(np.abs(sag[4] - sag[2])) < 0.1 * np.max(np.abs(sag[4]))
+    assert -4.5e-4 < sag[4][2] < -1.1e-4  # a few tenths of a mm at 3x payload (SPEC section 2; observed -0.224 mm)
+    assert np.max(np.abs(sag[4] - sag[2])) < 0.07 * np.max(np.abs(sag[4]))  # observed 3.5 % from 2 to 4 elements
 
 
 @pytest.mark.parametrize("rigid", [True, False])

@@ -5,15 +5,29 @@ import pytest
 from flexrobot.config import default_config
 from flexrobot.experiments.compare import compare_case
 
+pytest.importorskip("exudyn")
+pytestmark = pytest.mark.slow  # each case runs both engines (3-45 s)
+
+
+# observed over 0.2 s (4 elements): the largest torque difference over the chains (rigid: RMS, flexible: max,
+# relative to the RMS torque) and the platform's position difference (m). The rigid engines agree to round-off
+# on the position and far inside the 0.1 % asked for on the torques; the bounds are twice these.
+OBSERVED = {(True, 0.0): (3.8e-8, None), (True, 3.0): (8.5e-9, None),
+            (False, 0.0): (9.2e-6, 1.36e-7), (False, 3.0): (3.8e-5, 4.9e-7)}
+
 
 @pytest.mark.parametrize("load", [0.0, 3.0])
 @pytest.mark.parametrize("rigid", [True, False])
 def test_engines_agree_within_the_tolerances(rigid, load):
     c = compare_case(default_config().with_load(load), 0.2, rigid)
     assert c.passed, (c.torque_rms_diff_rel, c.position_max_diff_m, c.deviation_max_diff_rel)
+    torque, position = OBSERVED[rigid, load]
     if rigid:
-        assert c.torque_rms_diff_rel.max() < 1e-5  # far inside the 0.1 % asked for
-        assert c.position_max_diff_m < 1e-9
+        assert c.torque_rms_diff_rel.max() < 2.0 * torque
+        assert c.position_max_diff_m < 1e-13  # observed 4e-15 m
+    else:
+        assert c.torque_max_diff_rel.max() < 2.0 * torque
+        assert c.position_max_diff_m < 2.0 * position
 
 
 def test_paper_circle_velocity_jump_within_its_tolerance():

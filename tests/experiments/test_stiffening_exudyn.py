@@ -13,6 +13,8 @@ from flexrobot.config import EnvironmentConfig, default_config
 from flexrobot.dynamics import PrescribedDriveRun
 from flexrobot.trajectories import smooth_circle
 
+pytest.importorskip("exudyn")
+
 
 def _sag_ours_mm(cfg):
     run = PrescribedDriveRun(cfg, smooth_circle(), 0.002)

@@ -158,12 +158,13 @@ def test_flexible_run_close_to_rigid_with_small_sag(rigid_run, flexible_run):
     f = flexible_run
     assert f.info["rigid"] is False and f.info["elements"] == 4 and f.info["steps"] == 200
     tau_rigid = rigid_run.tau_Nm[: len(f.t_s)]
-    # observed: torques within 1.7e-4 of the rigid ones, the platform's sag 1.79e-5 m, all of it the static
-    # sag at t = 0 on the smooth start (the bounds: 2x, and half of it for the static sag)
+    # observed: torques within 1.7e-4 of the rigid ones (bound 2x), the platform's sag 1.79e-5 m, all of it the
+    # static sag at t = 0 on the smooth start; the sag scales as 1/E: its window (0.7-1.4 x) refuses a doubled
+    # or a halved stiffness
     assert np.max(np.abs(f.tau_Nm - tau_rigid) / np.abs(tau_rigid)) < 3.5e-4
     sag = np.abs(f.p_m - f.pd_m)
-    assert np.max(sag) < 3.6e-5
-    assert 9e-6 < np.max(np.abs(f.p_m[0] - f.pd_m[0]))
+    assert np.max(sag) < 2.5e-5
+    assert 1.25e-5 < np.max(np.abs(f.p_m[0] - f.pd_m[0]))
     assert f.p_m[0, 2] < f.pd_m[0, 2]  # and it is downward
 
 
@@ -173,7 +174,8 @@ def test_flexible_static_sag_under_payload_converges(config):
         plant = ExudynPlant(config.with_load(3.0), elements=n)
         plant.reset(P0)
         sag[n] = plant.measure().platform_m - P0
-    assert -4.5e-4 < sag[4][2] < -1.1e-4  # a few tenths of a mm at 3x payload (SPEC section 2; observed -0.224 mm)
+    # a few tenths of a mm at 3x payload (SPEC section 2): observed -0.224 mm, the window 0.7-1.4 x (1/E)
+    assert -3.14e-4 < sag[4][2] < -1.57e-4
     assert np.max(np.abs(sag[4] - sag[2])) < 0.07 * np.max(np.abs(sag[4]))  # observed 3.5 % from 2 to 4 elements
 
 

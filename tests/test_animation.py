@@ -72,6 +72,7 @@ def run_dir(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_a_run_keeps_its_states_and_config(run_dir):
     res = Results.load(run_dir)
     assert res.states["q"].shape == (6, 87)  # every 10 ms of 50 ms
@@ -82,6 +83,7 @@ def test_a_run_keeps_its_states_and_config(run_dir):
     assert "<script" in anim._repr_html_()  # displays in a notebook
 
 
+@pytest.mark.slow
 def test_cli_animate_writes_gif_and_still(run_dir, tmp_path, capsys):
     out = tmp_path / "robot.gif"
     assert main(["animate", str(run_dir), "--scale", "100", "--out", str(out)]) == 0

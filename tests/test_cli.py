@@ -3,6 +3,7 @@
 import argparse
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -42,6 +43,7 @@ def test_config_show_is_the_default_robot_and_loads_back(tmp_path, capsys):
     (("length_m = 0.8\n", ""), "missing key driven_link.length_m"),
     (("mass_kg = 1.8", 'mass_kg = "heavy"'), "driving_link.mass_kg = 'heavy': must be a finite number"),
 ])
+@pytest.mark.slow
 def test_bad_config_is_one_line_and_exit_code_2(tmp_path, capsys, edit, message):
     run(["config", "--show"], capsys)
     text = subprocess.run([sys.executable, "-m", "flexrobot.cli", "config", "--show"], capture_output=True,
@@ -72,6 +74,7 @@ def test_modes_json(capsys):
     assert modes["bending_hz"][0] == pytest.approx(32.6, abs=0.1)
 
 
+@pytest.mark.slow
 def test_dynamics_writes_the_documented_files(tmp_path, capsys):
     out = tmp_path / "run"
     code, _, _ = run(["dynamics", "--t-end", "0.05", "--quiet", "--out", str(out)], capsys)
@@ -149,6 +152,7 @@ def bad_arguments(draw):
     return command, name, text
 
 
+@pytest.mark.slow
 @settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(case=bad_arguments())
 def test_fuzz_bad_numbers_are_one_line_naming_the_option(case, tmp_path, capsys):
@@ -190,6 +194,7 @@ def test_unusable_output_paths_are_one_line(make, message, tmp_path, capsys):
     assert code == 2 and message.format(out) in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_stdout_on_a_full_disk_is_one_line():
     with open("/dev/full", "w") as full:
         proc = subprocess.run([sys.executable, "-m", "flexrobot.cli", "config", "--show"], stdout=full,
@@ -214,6 +219,7 @@ def test_a_bad_config_file_through_the_cli(tmp_path, capsys):
 
 
 # -- results whole or marked ------------------------------------------------------------------------
+@pytest.mark.slow
 def test_a_diverged_run_replaces_the_earlier_run_and_is_marked(tmp_path, capsys):
     out = tmp_path / "run"
     assert run(["dynamics", "--t-end", "0.02", "--quiet", "--out", str(out)], capsys)[0] == 0
@@ -240,6 +246,7 @@ def _signal_once_polling(signum):
     threading.Thread(target=send, daemon=True).start()
 
 
+@pytest.mark.slow
 def test_sigterm_stops_a_run_with_its_results_marked(tmp_path, capsys):
     out = tmp_path / "run"
     _signal_once_polling(signal.SIGTERM)
@@ -250,6 +257,7 @@ def test_sigterm_stops_a_run_with_its_results_marked(tmp_path, capsys):
     assert len((out / "timeseries.csv").read_text().splitlines()) == summary["samples"] + 1
 
 
+@pytest.mark.slow
 def test_sigint_on_a_real_run(tmp_path):
     """Ctrl-C on `flexrobot dynamics` in its own process: exit 130, one line, partial results marked."""
     out = tmp_path / "run"
@@ -257,10 +265,10 @@ def test_sigint_on_a_real_run(tmp_path):
                             stderr=subprocess.PIPE, stdout=subprocess.PIPE)
     seen, deadline = b"", time.monotonic() + 60
     os.set_blocking(proc.stderr.fileno(), False)
-    while b"step" not in seen and time.monotonic() < deadline and proc.poll() is None:  # the progress bar: running
+    # the progress bar has counted a step: running (a loaded machine may take seconds to get there)
+    while not re.search(rb"\| *[1-9][0-9]*/", seen) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
         seen += proc.stderr.read() or b""
-    time.sleep(0.3)
     proc.send_signal(signal.SIGINT)
     _, rest = proc.communicate(timeout=60)
     err = (seen + rest).decode()
@@ -271,6 +279,7 @@ def test_sigint_on_a_real_run(tmp_path):
     assert summary["status"] == "interrupted" and 0 < summary["t_reached_s"] < 30
 
 
+@pytest.mark.slow
 def test_the_payload_of_a_config_file_reaches_simulate(tmp_path, capsys):
     path = tmp_path / "loaded.toml"
     path.write_text(default_config().with_load(3).to_toml())

@@ -50,6 +50,7 @@ def test_rigid_multipliers_equal_virtual_work_torques():
     assert np.all(np.abs(res.tau_Nm - tau_vw).max(axis=0) < 1e-5 * rms)
 
 
+@pytest.mark.slow
 def test_rigid_forward_dynamics_with_inverse_dynamics_torques_returns_the_trajectory():
     tr = smooth_circle()
     rigid = RigidModel(CFG)

@@ -89,6 +89,7 @@ def test_free_drive_poles_slow_motions_and_rayleigh_damped_elastic_modes(lin):
     np.testing.assert_allclose(zeta[elastic], np.pi * beta * freq[elastic], rtol=2e-3)
 
 
+@pytest.mark.slow
 def test_cli_linearize_json_and_files(tmp_path, capsys):
     assert main(["linearize", "0.1", "0", "-0.7", "--json", "--out", str(tmp_path)]) == 0
     data = json.loads(capsys.readouterr().out)

@@ -36,6 +36,7 @@ def test_bad_sweep_input_is_refused(axes, match):
         cases(BASE, **axes)
 
 
+@pytest.mark.slow
 def test_a_rerun_computes_only_the_new_cases_and_a_divergence_is_kept(tmp_path, monkeypatch):
     calls = []
     real = sweep_module._run_case
@@ -65,6 +66,7 @@ def test_a_rerun_computes_only_the_new_cases_and_a_divergence_is_kept(tmp_path, 
     assert z[0, 0] < 0.17 and 0.72 < z[1, 0] < 2.9
 
 
+@pytest.mark.slow
 def test_the_same_sweep_on_a_dask_cluster(tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:

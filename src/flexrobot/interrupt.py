@@ -81,10 +81,11 @@ def handling_signals():
 
     Examples
     --------
+    >>> before = signal.getsignal(signal.SIGINT)
     >>> with handling_signals():
-    ...     signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    ...     signal.getsignal(signal.SIGINT) is before
     False
-    >>> signal.getsignal(signal.SIGINT) is signal.default_int_handler   # restored after the block
+    >>> signal.getsignal(signal.SIGINT) is before   # restored after the block
     True
     """
     if threading.current_thread() is not threading.main_thread():  # only the main thread gets signals

@@ -34,6 +34,7 @@ def test_bandwidth_rule_places_a_triple_pole():
         assert np.abs(roots.imag).max() < 1e-2 * w
 
 
+@pytest.mark.slow
 def test_integral_action_removes_the_gravity_offset(kinematics, nominal, standin):
     from flexrobot.control import Reference
 

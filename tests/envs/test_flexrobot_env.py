@@ -12,6 +12,7 @@ from flexrobot.errors import FlexrobotError
 from flexrobot.trajectories import CircleTrajectory
 
 
+@pytest.mark.slow
 def test_gymnasium_env_checker_passes():
     env = gym.make(ENV_ID, trajectory="random-circle", payload=(0.0, 3.0), episode_s=0.05)
     check_env(env.unwrapped, skip_render_check=True)

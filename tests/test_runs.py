@@ -35,7 +35,7 @@ def test_flexible_tau0_is_the_torque_of_flexrobot_dynamics_on_the_true_robot(tmp
     rigid = _tau0(Run(RunSpec(controller="pid-ff", mass_error=0.0, load=0.0, t_end_s=T_END_S)).controller.tau0,
                   data["t_s"])
     diff = np.max(np.abs(rigid - expected))
-    assert 1e-4 * np.max(np.abs(expected)) < diff < 0.1 * np.max(np.abs(expected))
+    assert 0.015 * np.max(np.abs(expected)) < diff < 0.062 * np.max(np.abs(expected))  # observed 3.1 %
 
 
 def test_the_flexible_tau0_follows_the_nominal_masses():
@@ -45,7 +45,8 @@ def test_the_flexible_tau0_follows_the_nominal_masses():
                  .controller.tau0, t)
     off = _tau0(Run(RunSpec(controller="smc-bl", feedforward="flexible", mass_error=0.2, t_end_s=T_END_S))
                 .controller.tau0, t)
-    assert np.max(np.abs(off - true)) > 0.05 * np.max(np.abs(true))
+    change = np.max(np.abs(off - true)) / np.max(np.abs(true))
+    assert 0.09 < change < 0.36  # observed 17.8 % for the 20 % mass error
 
 
 def test_summary_says_which_feedforward_and_pretraining_load(tmp_path):

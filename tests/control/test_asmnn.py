@@ -39,7 +39,7 @@ def test_lyapunov_function_decreases(boundary_layer, standin):
     )
     v = np.array(v)
     assert np.all(np.diff(v) < 0.0)
-    assert v[-1] < 0.85 * v[0]
+    assert v[-1] < 0.85 * v[0]  # observed 0.46
 
 
 def test_adaptation_removes_a_constant_disturbance(standin):
@@ -54,7 +54,8 @@ def test_adaptation_removes_a_constant_disturbance(standin):
         out = standin.run(ctrl, plant, 1.5, theta0)
         e = out["theta"] - np.array([ref.joint(t)[0] for t in out["t_s"]])
         final[name] = np.abs(e[-200:]).max()
-    assert final["asmnn-no-pretrain"] < 0.3 * final["asmnn-no-network"]
+    # observed: 6.4e-5 rad with the network, 8.0e-4 rad without (ratio 0.080)
+    assert final["asmnn-no-pretrain"] < 0.16 * final["asmnn-no-network"]
 
 
 def test_pretraining_reproduces_the_mismatch_and_is_reproducible(standin):

@@ -43,8 +43,9 @@ def test_integral_action_removes_the_gravity_offset(kinematics, nominal, standin
     out = standin.run(make_controller("pid", reference=ref, **gains), standin.Plant(nominal), 1.5,
                       ref.joint(0.0)[0])
     e = out["theta"] - ref.joint(0.0)[0]
-    assert np.abs(e).max() > 0.005  # it sags first
-    assert np.abs(e[-1]).max() < 2e-3
+    # observed: it sags by 0.0133 rad first; at 1.5 s the integral has removed the offset to 1.8e-11 rad
+    assert 0.0067 < np.abs(e).max() < 0.027
+    assert np.abs(e[-1]).max() < 4e-11
 
 
 def test_tune_pid_selects_the_best_bandwidth_on_the_tuning_trajectory(kinematics, nominal):

@@ -62,9 +62,9 @@ def test_holding_torque_holds_the_robot_and_the_reward_is_its_documented_sum():
         _, r, terminated, truncated, step_info = env.step(hold)
     terms = step_info["reward_terms"]
     assert not terminated and not truncated
-    # at rest in the equilibrium: the error is the static sag (observed 0.023 mm unloaded), no vibration
-    # (observed 1.8e-9: round-off)
-    assert 0.012 < terms["tracking"] < 0.046
+    # at rest in the equilibrium: the error is the static sag (observed 0.023 mm unloaded; it scales as 1/E,
+    # the window 0.7-1.4 x refuses a doubled stiffness), no vibration (observed 1.8e-9: round-off)
+    assert 0.0163 < terms["tracking"] < 0.0325
     assert terms["vibration"] < 4e-9
     assert r == pytest.approx(-(terms["tracking"] + 0.01 * terms["vibration"] + 0.01 * terms["torque"]))
 

@@ -412,11 +412,11 @@ def cmd_spinup(args):
 def cmd_paper(args):
     from .experiments.report import sections, write_report
 
-    titles = [title for title, _ in sections(args.out, progress=False)]
+    titles = [title for title, _ in sections(args.out, progress=False, fast=args.fast)]
     if args.only is not None and not any(args.only in t for t in titles):
         raise FlexrobotError(f"--only {args.only!r} matches no section (sections: {'; '.join(titles)})")
     out = _out_dir(args, ("report.md",))
-    report = write_report(out, only=args.only, progress=not args.quiet)
+    report = write_report(out, only=args.only, progress=not args.quiet, fast=args.fast, workers=args.workers)
     print(f"wrote {report}")
     return EXIT_OK
 
@@ -599,6 +599,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="results/paper", metavar="DIR",
                    help=_out_help(("report.md",)) + " (default results/paper)")
     p.add_argument("--only", default=None, metavar="TEXT", help="run only the sections whose title contains TEXT")
+    p.add_argument("--fast", action="store_true",
+                   help="the fast configuration: every section with runs of milliseconds, one load, a few "
+                        "controllers (about a minute; the numbers mean nothing)")
+    p.add_argument("--workers", type=WORKERS, default=None, metavar="N",
+                   help="worker processes of the closed-loop sweeps (default: all cores)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
     p.set_defaults(func=cmd_paper)
     return parser

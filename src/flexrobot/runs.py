@@ -261,6 +261,12 @@ class RunSpec:
         Payload (x the links' total mass) of the robot on which the network's pretraining run is recorded;
         default 0: the network is trained once, on the unloaded robot, without knowledge of the test load (the
         paper's experiment). None: on the test load's own robot (a variant that knows the load).
+    t_record_s : float
+        Length of the network's pretraining recording (s, :func:`record_training_run`); default
+        :data:`T_RECORD_S`.
+    t_tune_s : float
+        Length of each candidate run of the PID tuning (s, :func:`pid_candidate_cost`); default
+        :data:`T_PID_TUNE_S`.
 
     Examples
     --------
@@ -285,6 +291,8 @@ class RunSpec:
     config: RobotConfig | None = None
     feedforward: str = "rigid"
     pretraining_load: float | None = 0.0
+    t_record_s: float = T_RECORD_S
+    t_tune_s: float = T_PID_TUNE_S
 
     def __post_init__(self):
         if self.feedforward not in FEEDFORWARDS:
@@ -298,8 +306,10 @@ class RunSpec:
             raise FlexrobotError(f"controller {self.controller!r}: expected a registry name or a factory(run)")
         if self.engine not in ENGINES:
             raise FlexrobotError(f"unknown engine '{self.engine}' (known: {', '.join(ENGINES)})")
-        if not (math.isfinite(self.t_end_s) and self.t_end_s > 0):
-            raise FlexrobotError(f"t_end_s = {self.t_end_s!r}: must be finite and > 0")
+        for name in ("t_end_s", "t_record_s", "t_tune_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise FlexrobotError(f"{name} = {value!r}: must be finite and > 0")
         object.__setattr__(self, "gains", tuple(sorted(dict(self.gains).items())))
 
     def robot(self) -> RobotConfig:
@@ -393,7 +403,7 @@ class RunSpec:
             "measurement": self.measurement or (controller_spec(self.controller).measurement
                                                 if isinstance(self.controller, str) else None), "engine": self.engine,
             "step_s": self.step_s, "control_rate_hz": self.control_rate_hz, "feedforward": self.feedforward,
-            "pretraining_load": self.pretraining_load,
+            "pretraining_load": self.pretraining_load, "t_record_s": self.t_record_s, "t_tune_s": self.t_tune_s,
             "scenario": _plain(asdict(self.scenario)), "robot_toml": self.robot().to_toml(),
             "flexrobot": __version__,
         }
@@ -808,7 +818,8 @@ def record_training_run(spec: RunSpec, measurement: str, trajectory=None) -> dic
 
     The run is on the case's plant (robot, payload, scenario) along
     :func:`~flexrobot.control.excitation.training_trajectory` (or ``trajectory``, e.g. the validation
-    trajectory for held-out samples) for :data:`T_RECORD_S`, never the test trajectory.
+    trajectory for held-out samples) for ``spec.t_record_s`` (default :data:`T_RECORD_S`), never the test
+    trajectory.
 
     Parameters
     ----------
@@ -835,12 +846,12 @@ def record_training_run(spec: RunSpec, measurement: str, trajectory=None) -> dic
     (6.0, 'training-lissajous')
     """
     trajectory = training_trajectory() if trajectory is None else trajectory
-    case = Run(replace(spec.training_spec(), trajectory=trajectory, t_end_s=T_RECORD_S))
+    case = Run(replace(spec.training_spec(), trajectory=trajectory, t_end_s=spec.t_record_s))
     done = {}
 
     def simulate(controller):
         try:
-            done["results"] = case.closed_loop(controller, controller.reference, T_RECORD_S)
+            done["results"] = case.closed_loop(controller, controller.reference, spec.t_record_s)
         except SimulationError as err:
             if err.partial is None:
                 raise
@@ -874,13 +885,13 @@ def pid_candidate_cost(spec: RunSpec, measurement: str, index: int) -> float:
     (2.0, array([ 0.08, -0.01, -0.66]))
     """
     trajectory = tuning_trajectory(jump_start=True)
-    case = Run(replace(spec.training_spec(), trajectory=trajectory, t_end_s=T_PID_TUNE_S))
+    case = Run(replace(spec.training_spec(), trajectory=trajectory, t_end_s=spec.t_tune_s))
     gains = default_pid_candidates()[index]
     ctrl = PIDController(case.reference, **gains, model=case.nominal, feedforward=True,
                          tau0=Tau0Table(case.reference, case.nominal), measurement=measurement,
                          control_rate_hz=spec.control_rate_hz)
     try:
-        res = case.closed_loop(ctrl, case.reference, T_PID_TUNE_S)
+        res = case.closed_loop(ctrl, case.reference, spec.t_tune_s)
     except SimulationError as err:
         res = err.partial
     return float("inf") if res is None else tuning_cost(res, tail_from_s=TAIL_FROM_S)

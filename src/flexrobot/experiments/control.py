@@ -15,19 +15,14 @@ from ..plots import save_figure, subplots
 from ..runs import T_PID_TUNE_S, T_RECORD_S, TRAINING, Scenario, fit_recording, network, training_split
 from ..control.excitation import validation_trajectory
 from .control_runs import (
-    ABLATIONS,
-    CONTROLLERS,
     DISTURBANCE_CONTROLLERS,
     DISTURBANCE_HZ,
     DISTURBANCE_NM,
     FEEDFORWARD_CONTROLLERS,
     HIDDEN_LOAD,
-    HIDDEN_UNITS,
-    LOADS,
     PLANTS,
     TASK_PID,
     MASS_ERROR,
-    MASS_ERRORS,
     ROBUST_CONTROLLERS,
     ROBUST_LOAD,
     ControlRuns,
@@ -54,6 +49,11 @@ def _settling(res) -> str:
     """Settling time (s) into the SETTLING_BAND_MM band, or a dash if the run ends outside it."""
     t = res.info.get("settling_time_s")
     return "—" if t is None else f"{t:.3f}"
+
+
+def _peak_abs(a):
+    """Largest |a| per column (NaN for no rows: a run shorter than the tail)."""
+    return np.abs(a).max(axis=0) if len(a) else np.full(a.shape[1:], np.nan)
 
 
 def _axes3(v, d=3):
@@ -142,7 +142,7 @@ def training_section(out, runs: ControlRuns) -> str:
              "", _describe(runs, load), ""]
     # reference: the least-squares optimum of each network
     fits, ls_err = {}, {}
-    for n in HIDDEN_UNITS:
+    for n in runs.settings.hidden_units:
         net = network(n)
         errs = []
         for i in range(3):
@@ -150,8 +150,8 @@ def training_section(out, runs: ControlRuns) -> str:
             w, *_ = np.linalg.lstsq(h, y[:, i], rcond=None)
             errs.append(0.5 * float(np.mean((h @ w - y[:, i]) ** 2)))
         ls_err[n] = np.array(errs)
-    target = 1.05 * ls_err[HIDDEN_UNITS[0]]  # reachable by every (nested) network
-    for n in HIDDEN_UNITS:
+    target = 1.05 * ls_err[runs.settings.hidden_units[0]]  # reachable by every (nested) network
+    for n in runs.settings.hidden_units:
         fits[n] = fit_recording(rec, n, target_error=None)
         # steps to the common target, per drive
     closed = {}
@@ -161,7 +161,7 @@ def training_section(out, runs: ControlRuns) -> str:
             norm = np.linalg.norm(r.deviation_mm, axis=1)
             closed[(traj_name, n)] = (float(norm.max()), float(np.sqrt(np.mean(norm**2))), _status(r))
     lines += ["Steps to target: the first step at which the error index E (Eq. 24) of every drive is within 5 % of "
-              f"the least-squares optimum of the n = {HIDDEN_UNITS[0]} network (the centres are nested, so every "
+              f"the least-squares optimum of the n = {runs.settings.hidden_units[0]} network (the centres are nested, so every "
               "larger network can reach it). Error: RMS of the fit, √(2E), over the three drives, in N·m — ours are "
               "torques, the paper's are in mm (it does not say of what).", "",
               "Closed loop (what the paper's mm suggest): the ASMNN with the n-unit network, trained once "
@@ -172,7 +172,7 @@ def training_section(out, runs: ControlRuns) -> str:
               "least-squares optimum (N·m) | closed loop, validation: max / RMS (mm) | closed loop, paper circle: "
               "max / RMS (mm) |", "|---|---|---|---|---|---|---|---|"]
     table = {}
-    for n in HIDDEN_UNITS:
+    for n in runs.settings.hidden_units:
         res = fits[n]
         steps = []
         for i, tr in enumerate(res.training):
@@ -186,11 +186,11 @@ def training_section(out, runs: ControlRuns) -> str:
         cv, ct = closed[("validation", n)], closed[("paper-circle", n)]
         lines.append(f"| {n} | {ps} | {reached if reached is not None else 'not reached'} | {pe} | {rms:.3f} | {opt:.3f} "
                      f"| {cv[0]:.3f} / {cv[1]:.4f}{cv[2]} | {ct[0]:.3f} / {ct[1]:.4f}{ct[2]} |")
-    best_val = min(HIDDEN_UNITS, key=lambda n: closed[("validation", n)][1])
-    best_test = min(HIDDEN_UNITS, key=lambda n: closed[("paper-circle", n)][1])
-    best_fit = min(HIDDEN_UNITS, key=lambda n: table[n][1])
-    spread_val = max(closed[("validation", n)][1] for n in HIDDEN_UNITS) / min(closed[("validation", n)][1]
-                                                                            for n in HIDDEN_UNITS)
+    best_val = min(runs.settings.hidden_units, key=lambda n: closed[("validation", n)][1])
+    best_test = min(runs.settings.hidden_units, key=lambda n: closed[("paper-circle", n)][1])
+    best_fit = min(runs.settings.hidden_units, key=lambda n: table[n][1])
+    spread_val = max(closed[("validation", n)][1] for n in runs.settings.hidden_units) / min(closed[("validation", n)][1]
+                                                                            for n in runs.settings.hidden_units)
     lines += ["", f"Is n = 5 best here? Training residual: n = {best_fit} is lowest (it falls with n, as a nested "
               f"least-squares fit must). Closed loop, validation trajectory: n = {best_val} has the lowest RMS error "
               f"(the RMS errors of the four networks are within a factor {spread_val:.2f} of each other); on the test "
@@ -203,7 +203,7 @@ def training_section(out, runs: ControlRuns) -> str:
               "(θ̈ from differenced encoder rates), which no function of x can predict.", ""]
     # Fig. 10
     fig, ax = subplots(figsize=(7, 4))
-    for n in HIDDEN_UNITS:
+    for n in runs.settings.hidden_units:
         e = np.mean([tr.error_index for tr in fits[n].training], axis=0)
         ax.semilogy(np.arange(len(e)), e, label=f"n = {n}")
     ax.axhline(float(np.mean(target)), color="k", ls=":", lw=0.8, label="target")
@@ -248,7 +248,7 @@ def training_section(out, runs: ControlRuns) -> str:
               f"{worst[0]:.1f} N·m (t = {worst[1][0]:.3f} s, drive {worst[1][1]}): single samples carry the "
               "vibration and the noise of θ̈ that no function of x predicts, so only the RMS over many samples "
               "says how well the network generalises. The pretrained weights of every test run (loads "
-              f"{', '.join(map(str, LOADS))}) are these, from the unloaded robot's recording.", ""]
+              f"{', '.join(map(str, runs.settings.loads))}) are these, from the unloaded robot's recording.", ""]
     return "\n".join(lines) + "\n"
 
 
@@ -321,7 +321,7 @@ def payload_section(out, runs: ControlRuns) -> str:
     """Figs. 14-16: tracking under payload k = 0, 3, 5."""
     fig_dir = out / "figures"
     styles = {0: "-", 3: "--", 5: ":"}
-    curves = [(f"k = {k}", runs.run("asmnn", k), styles[k]) for k in LOADS]
+    curves = [(f"k = {k}", runs.run("asmnn", k), styles[k]) for k in runs.settings.loads]
     _axis_figure(curves, "Tracking error under payload, ASMNN (paper Figs. 14-16)", fig_dir / "control_fig14_16_payload.png")
     _axis_figure(curves, "Tracking error under payload, ASMNN, zoom", fig_dir / "control_fig14_16_payload_zoom.png",
                  ylim=[(-0.5, 0.5)] * 3)
@@ -332,7 +332,7 @@ def payload_section(out, runs: ControlRuns) -> str:
              _describe(runs), "",
              "| k | max error X / Y / Z (mm) | RMS error X / Y / Z (mm) | RMS for t ≥ 1 s (mm) | settling time (s) |",
              "|---|---|---|---|---|"]
-    for k in LOADS:
+    for k in runs.settings.loads:
         r = runs.run("asmnn", k)
         s = r.summary()
         lines.append(f"| {k} | {_axes3(max_mm(r))} | {_axes3(s['rms_dev_mm'].values())} | {_axes3(tail_rms_mm(r), 4)} "
@@ -341,7 +341,7 @@ def payload_section(out, runs: ControlRuns) -> str:
               "load through its training samples):", "",
               "| k | max error X / Y / Z (mm) | RMS for t ≥ 1 s (mm) | trained once (unloaded): max X / Y / Z (mm) |",
               "|---|---|---|---|"]
-    for k in LOADS:
+    for k in runs.settings.loads:
         v, r = runs.run("asmnn", k, pretraining_load=None), runs.run("asmnn", k)
         lines.append(f"| {k} | {_axes3(max_mm(v))}{_status(v)} | {_axes3(tail_rms_mm(v), 4)} | {_axes3(max_mm(r))} |")
     lines += ["", _img("control_fig14_16_payload.png", "Figs. 14-16"), "",
@@ -414,7 +414,7 @@ def table5_section(out, runs: ControlRuns) -> str:
     lines.append(f"| paper | RBF (ASMNN) | {pa[0]} | {pa[1]} | {pa[2]} |")
     lines.append(f"| paper | reduction | {pr[0]} % | {pr[1]} % | {pr[2]} % |")
     checks = []
-    for k in LOADS:
+    for k in runs.settings.loads:
         p, a, c = runs.run("pid", k), runs.run("asmnn", k), runs.run("ctc", k)
         mp, ma, mc = max_mm(p), max_mm(a), max_mm(c)
         red = 100.0 * (1.0 - ma / mp)
@@ -437,7 +437,7 @@ def table5_section(out, runs: ControlRuns) -> str:
         tail_ok = "" if k != 5 else (" ✓" if np.all(tail < 0.1) else " ✗")
         lines.append(f"| {k} | {'✓' if half else '✗'} | {'✓' if below >= 2 else '✗'} ({below} of 3; {_axes3(mc)}) | "
                      f"{_axes3(tail, 4)}{tail_ok} |")
-    for k in LOADS:
+    for k in runs.settings.loads:
         lines += ["", _img(f"control_fig22_24_k{k}{suffix}.png", f"Figs. 22-24 k={k}"), "",
                   _img(f"control_torques_k{k}{suffix}.png", f"torques k={k}")]
     lines += ["", "Read with care: our PID is the paper's numbers in one interpretation (SI, drive space, no "
@@ -463,7 +463,7 @@ def _fair_table5(runs: ControlRuns) -> list:
              "| k | ASMNN max X / Y / Z (mm) | vs pid (paper) | vs pid-ff | vs pid-tuned | vs ctc | paper's reduction |",
              "|---|---|---|---|---|---|---|"]
     pr = PAPER_TABLE5["reduction"]
-    for k in LOADS:
+    for k in runs.settings.loads:
         a = max_mm(runs.run("asmnn", k))
         cells = [_reduction(a, max_mm(runs.run(n, k))) for n in ("pid", "pid-ff", "pid-tuned", "ctc")]
         lines.append(f"| {k} | {_axes3(a)} | " + " | ".join(cells) + f" | {pr[0]} / {pr[1]} / {pr[2]} % |")
@@ -477,7 +477,7 @@ def _fair_table5(runs: ControlRuns) -> list:
               "", "| reading | k | max X / Y / Z (mm) | RMS t ≥ 1 s X / Y / Z (mm) | distance to the paper's PID |",
               "|---|---|---|---|---|"]
     readings = {}
-    for k in LOADS:
+    for k in runs.settings.loads:
         for name in TASK_PID:
             for space in ("drive", "task"):
                 r = runs.run(name, k) if space == "drive" else runs.run(name, k, gains=(("gain_space", "task"),))
@@ -523,12 +523,12 @@ def feedforward_section(out, runs: ControlRuns) -> str:
              "(`runs.flexible_tau0_samples`). The pretraining and tuning runs keep the rigid τ0.", "",
              f"Paper circle: max |τ0,flex − τ0,rigid| = {_axes3(np.abs(d).max(axis=0))} N·m (drives 1 / 2 / 3), "
              f"RMS {_axes3(np.sqrt(np.mean(d**2, axis=0)))} N·m, i.e. {_axes3(100 * np.sqrt(np.mean(d**2, axis=0)) / rms, 2)} % "
-             f"of the rigid τ0's RMS; for t ≥ {TAIL_FROM_S:g} s: max {_axes3(np.abs(d[t >= TAIL_FROM_S]).max(axis=0))} N·m "
+             f"of the rigid τ0's RMS; for t ≥ {TAIL_FROM_S:g} s: max {_axes3(_peak_abs(d[t >= TAIL_FROM_S]))} N·m "
              "(the difference is the links' vibration excited by the velocity jump, and their sag).", "",
              _img("control_feedforward_tau0.png", "tau0 rigid and flexible"), "", _describe(runs), "",
              "| k | controller | τ0 | max X / Y / Z (mm) | RMS t ≥ 1 s X / Y / Z (mm) | RMS τ (N·m) | vibration (µm) | "
              "vibration t ≥ 1 s (µm) |", "|---|---|---|---|---|---|---|---|"]
-    for k in LOADS:
+    for k in runs.settings.loads:
         for n in FEEDFORWARD_CONTROLLERS:
             for ff in ("rigid", "flexible"):
                 r = runs.run(n, k, feedforward=ff)
@@ -536,7 +536,7 @@ def feedforward_section(out, runs: ControlRuns) -> str:
                              f"{np.mean(r.summary()['rms_torque_Nm']):.2f} | {vibration_um(r):.2f} | "
                              f"{vibration_um(r, t0_s=TAIL_FROM_S):.2f} |")
     gain = []
-    for k in LOADS:
+    for k in runs.settings.loads:
         for n in FEEDFORWARD_CONTROLLERS:
             a, b = max_mm(runs.run(n, k)), max_mm(runs.run(n, k, feedforward="flexible"))
             gain.append(float(np.max(np.abs(b - a) / a)))
@@ -580,8 +580,8 @@ def comparison_section(out, runs: ControlRuns) -> str:
              "| k | controller | meas. | max X / Y / Z (mm) | RMS X / Y / Z (mm) | RMS t ≥ 1 s X / Y / Z (mm) | "
              "settling (s) | RMS τ (N·m) | chattering (N·m/s) | strain energy mean / max (J) | vibration (µm) |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for k in LOADS:
-        for n in CONTROLLERS:
+    for k in runs.settings.loads:
+        for n in runs.settings.controllers:
             r = runs.run(n, k)
             s = r.summary()
             tv = float(np.mean(r.info.get("torque_variation_Nm_per_s", [np.nan])))
@@ -596,11 +596,11 @@ def comparison_section(out, runs: ControlRuns) -> str:
     lines += ["`pid-tuned`: the candidate K_P / K_I / K_D (N·m/rad, N·m/(rad·s), N·m·s/rad, all drives) with the lowest "
               "tuning cost (max error + 10 × RMS error for t ≥ 1 s, mm) on the jump-start tuning circle, per load:", "",
               "| k | " + " | ".join(candidate_label(c) for c in cands) + " | selected |", "|---|" + "---|" * (len(cands) + 1)]
-    for k in LOADS:
+    for k in runs.settings.loads:
         tun = runs.tuning(k)
         if tun is not None:
             lines.append(f"| {k} | " + " | ".join(_f(c, 2) for c in tun.costs) + f" | {candidate_label(tun.gains)} |")
-    for k in LOADS:
+    for k in runs.settings.loads:
         curves = [(n, runs.run(n, k), st) for n, st in (("pid-tuned", "--"), ("ctc", "-."), ("smc-bl", ":"), ("asmnn", "-"))]
         _axis_figure(curves, f"Platform tracking error, tuned controllers, k = {k}", fig_dir / f"control_compare_k{k}.png")
         lines += ["", _img(f"control_compare_k{k}.png", f"comparison k={k}")]
@@ -618,8 +618,8 @@ def ablation_section(out, runs: ControlRuns) -> str:
              "switching instead of the boundary layer.", "", _describe(runs), "",
              "| k | variant | max X / Y / Z (mm) | RMS t ≥ 1 s X / Y / Z (mm) | chattering (N·m/s) | max strain energy (J) |",
              "|---|---|---|---|---|---|"]
-    for k in LOADS:
-        for n in ABLATIONS:
+    for k in runs.settings.loads:
+        for n in runs.settings.ablations:
             r = runs.run(n, k)
             tv = float(np.mean(r.info.get("torque_variation_Nm_per_s", [np.nan])))
             lines.append(f"| {k} | {n}{_status(r)} | {_axes3(max_mm(r))} | {_axes3(tail_rms_mm(r), 4)} | {tv:.0f} | "
@@ -637,18 +637,18 @@ def robustness_section(out, runs: ControlRuns) -> str:
              Scenario(mass_error=0.3).describe(runs.config.with_load(ROBUST_LOAD)).replace("±30 %", "±e"), "",
              "| mass error e | " + " | ".join(f"{n}: max X / Y / Z (mm)" for n in ROBUST_CONTROLLERS) + " |",
              "|---|" + "---|" * len(ROBUST_CONTROLLERS)]
-    for e in MASS_ERRORS:
+    for e in runs.settings.mass_errors:
         lines.append(f"| {100 * e:.0f} % | " + " | ".join(_axes3(max_mm(runs.run(n, ROBUST_LOAD, e)))
                                                           for n in ROBUST_CONTROLLERS) + " |")
     lines += ["", "| mass error e | " + " | ".join(f"{n}: RMS t ≥ 1 s X / Y / Z (mm)" for n in ROBUST_CONTROLLERS) + " |",
               "|---|" + "---|" * len(ROBUST_CONTROLLERS)]
-    for e in MASS_ERRORS:
+    for e in runs.settings.mass_errors:
         lines.append(f"| {100 * e:.0f} % | " + " | ".join(_axes3(tail_rms_mm(runs.run(n, ROBUST_LOAD, e)), 4)
                                                           for n in ROBUST_CONTROLLERS) + " |")
     fig, ax = subplots(figsize=(7, 4))
     for n, st in zip(ROBUST_CONTROLLERS, ("s--", "^-.", "v:", "o-")):
-        ax.semilogy([100 * e for e in MASS_ERRORS], [float(np.linalg.norm(tail_rms_mm(runs.run(n, ROBUST_LOAD, e))))
-                                                     for e in MASS_ERRORS], st, label=n)
+        ax.semilogy([100 * e for e in runs.settings.mass_errors], [float(np.linalg.norm(tail_rms_mm(runs.run(n, ROBUST_LOAD, e))))
+                                                     for e in runs.settings.mass_errors], st, label=n)
     ax.set_xlabel("nominal mass error e (%)")
     ax.set_ylabel("RMS error for t ≥ 1 s, norm of X, Y, Z (mm)")
     ax.set_title(f"Robustness to the nominal mass error, k = {ROBUST_LOAD}")
@@ -656,14 +656,14 @@ def robustness_section(out, runs: ControlRuns) -> str:
     ax.legend()
     save_figure(fig, fig_dir / "control_robustness.png")
     lines += ["", _img("control_robustness.png", "robustness"), "",
-              f"Wall time of the control runs so far: {runs.stats['wall_s']:.0f} s with {runs.workers} worker(s).", ""]
+              f"Wall time of the control runs so far: {runs.stats['wall_s']:.0f} s for {runs.stats['cases']} distinct cases with {runs.workers} worker(s).", ""]
     return "\n".join(lines) + "\n"
 
 
 def table5_printed_modulus_section(out, runs: ControlRuns) -> str:
     """Table 5 again on the ``table2-as-printed`` robot (driven link E = 2.07e11 Pa)."""
-    printed = ControlRuns(out, "table2-as-printed", workers=runs.workers, progress=runs.progress)
-    printed.ensure()  # every group, in one pool (Table 5 reads cases of several; computing fewer is a to-do)
+    printed = ControlRuns(out, "table2-as-printed", workers=runs.workers, progress=runs.progress,
+                          settings=runs.settings, groups=("table5",))
     return table5_section(out, printed)
 
 
@@ -690,7 +690,7 @@ def claims_section(out, runs: ControlRuns) -> str:
     rows = []
     # Eq. 12: the rigid-flexible coupled feedforward
     change = []
-    for k in LOADS:
+    for k in runs.settings.loads:
         for n in FEEDFORWARD_CONTROLLERS:
             a, b = max_mm(runs.run(n, k)), max_mm(runs.run(n, k, feedforward="flexible"))
             change.append(100.0 * float(np.max((a - b) / a)))
@@ -704,7 +704,7 @@ def claims_section(out, runs: ControlRuns) -> str:
     best = min(val, key=val.get)
     rows.append(("Table 3: n = 5 hidden units is best (fewest steps, smallest error)",
                  f"training residual falls with n; closed loop on the validation trajectory: n = {best} best "
-                 f"(RMS {_axes3([val[n] for n in HIDDEN_UNITS], 4)} mm for n = {', '.join(map(str, HIDDEN_UNITS))})",
+                 f"(RMS {_axes3([val[n] for n in runs.settings.hidden_units], 4)} mm for n = {', '.join(map(str, runs.settings.hidden_units))})",
                  "reproduced" if best == 5 else "not reproduced"))
     # Table 5 as printed and fair
     a0, p0, f0 = max_mm(runs.run("asmnn", 0)), max_mm(runs.run("pid", 0)), max_mm(runs.run("pid-ff", 0))
@@ -715,11 +715,11 @@ def claims_section(out, runs: ControlRuns) -> str:
                  "the reading closest to the paper's PID magnitudes)",
                  "reproduced only in this reading (with τ0)" if np.all(red_ff > 0) else
                  "reproduced only against the PID without τ0"))
-    tuned = [bool(np.all(max_mm(runs.run("asmnn", k)) < max_mm(runs.run("pid-tuned", k)))) for k in LOADS]
-    ctc = [int(np.sum(max_mm(runs.run("asmnn", k)) < max_mm(runs.run("ctc", k)))) for k in LOADS]
+    tuned = [bool(np.all(max_mm(runs.run("asmnn", k)) < max_mm(runs.run("pid-tuned", k)))) for k in runs.settings.loads]
+    ctc = [int(np.sum(max_mm(runs.run("asmnn", k)) < max_mm(runs.run("ctc", k)))) for k in runs.settings.loads]
     rows.append(("The ASMNN is better than conventional control (Section 5.3, conclusions)",
-                 f"below pid-tuned on every axis at k = {', '.join(str(k) for k, t in zip(LOADS, tuned) if t) or 'none'}; "
-                 f"below ctc on {', '.join(f'{c} of 3' for c in ctc)} axes at k = {', '.join(map(str, LOADS))}",
+                 f"below pid-tuned on every axis at k = {', '.join(str(k) for k, t in zip(runs.settings.loads, tuned) if t) or 'none'}; "
+                 f"below ctc on {', '.join(f'{c} of 3' for c in ctc)} axes at k = {', '.join(map(str, runs.settings.loads))}",
                  "reproduced" if all(tuned) and min(ctc) >= 2 else "reproduced only against some baselines"))
     # Figs. 11-13
     r = runs.run("asmnn", 0)
@@ -728,15 +728,16 @@ def claims_section(out, runs: ControlRuns) -> str:
                  f"ours converges by {conv:.3f} s (10 % of each axis' peak), on all three plants (convergence section)",
                  "reproduced" if conv <= 0.2 else "not reproduced"))
     # Figs. 14-16: train once, loads
-    tail5 = tail_rms_mm(runs.run("asmnn", 5))
-    tail5v = tail_rms_mm(runs.run("asmnn", 5, pretraining_load=None))
+    heavy = max(runs.settings.loads)
+    tail5 = tail_rms_mm(runs.run("asmnn", heavy))
+    tail5v = tail_rms_mm(runs.run("asmnn", heavy, pretraining_load=None))
     rows.append(("Figs. 14-16: one controller (one network) tracks under payloads k = 0, 3, 5; the vibration settles",
-                 f"network trained once on the unloaded robot: RMS for t ≥ 1 s at k = 5 {_axes3(tail5, 4)} mm "
+                 f"network trained once on the unloaded robot: RMS for t ≥ 1 s at k = {heavy} {_axes3(tail5, 4)} mm "
                  f"(pretrained per load: {_axes3(tail5v, 4)} mm)",
-                 "reproduced" if np.all(tail5 < 0.1) else "not reproduced at k = 5"))
+                 "reproduced" if np.all(tail5 < 0.1) else f"not reproduced at k = {heavy}"))
     # Figs. 17-19: vibration with and without control
     vib = {k: (float(np.linalg.norm(_vibration_per_axis_um(runs.run("prescribed", k)))),
-               float(np.linalg.norm(_vibration_per_axis_um(runs.run("asmnn", k))))) for k in LOADS}
+               float(np.linalg.norm(_vibration_per_axis_um(runs.run("asmnn", k))))) for k in runs.settings.loads}
     rows.append(("Figs. 17-19: the controller suppresses the links' elastic vibration",
                  "vibration for t ≥ 1 s (µm, norm of X / Y / Z), prescribed drives vs ASMNN: "
                  + "; ".join(f"k = {k}: {p:.1f} vs {a:.1f}" for k, (p, a) in vib.items()),

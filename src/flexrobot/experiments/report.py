@@ -12,10 +12,10 @@ from functools import partial
 from .. import __version__
 from ..output import atomic_write
 from . import compare, control, model, vibration
-from .control_runs import ControlRuns
+from .control_runs import FAST, FULL, ControlRuns
 
 
-def sections(out, progress: bool = True):
+def sections(out, progress: bool = True, fast: bool = False, workers: int | None = None):
     """(title, function(out) -> markdown) of every experiment, in report order; the control sections share one
     :class:`ControlRuns` (their cases, computed as sweeps into ``out/sweeps``).
 
@@ -25,6 +25,11 @@ def sections(out, progress: bool = True):
         The report's directory.
     progress : bool
         Progress bars over the sweeps' cases.
+    fast : bool
+        The fast configuration (:data:`~flexrobot.experiments.control_runs.FAST`: short runs, one load, a few
+        controllers, a coarse mesh): every section and code path, numbers that mean nothing.
+    workers : int, optional
+        Worker processes of the sweeps (default: the machine's cores).
 
     Examples
     --------
@@ -33,20 +38,22 @@ def sections(out, progress: bool = True):
     >>> titles[0], titles[-1]
     ('model: drive torques', 'cross-check: Exudyn')
     """
-    runs = ControlRuns(out, progress=progress)
+    settings = FAST if fast else FULL
+    runs = ControlRuns(out, progress=progress, settings=settings, workers=workers)
+    t_model = settings.t_model_s
     return [
-        ("model: drive torques", model.torques_experiment),
-        ("model: elastic deviation", model.deviation_experiment),
+        ("model: drive torques", partial(model.torques_experiment, t_end_s=t_model)),
+        ("model: elastic deviation", partial(model.deviation_experiment, t_end_s=t_model)),
         ("model: natural frequencies", model.modes_experiment),
-        ("model: geometric stiffening", model.stiffening_experiment),
+        ("model: geometric stiffening", partial(model.stiffening_experiment, spinup_t_end_s=settings.t_spinup_s)),
         *[(title, partial(func, runs=runs)) for title, func in control.SECTIONS],
         *[(title, partial(func, runs=runs)) for title, func in vibration.SECTIONS],
         ("claims: the paper's claims beside our measured answers", partial(control.claims_section, runs=runs)),
-        ("cross-check: Exudyn", compare.compare_experiment),
+        ("cross-check: Exudyn", partial(compare.compare_experiment, t_end_s=t_model)),
     ]
 
 
-def write_report(out_dir, only=None, progress: bool = True) -> Path:
+def write_report(out_dir, only=None, progress: bool = True, fast: bool = False, workers: int | None = None) -> Path:
     """Run the experiments (all, or those whose title contains ``only``) and write the report.
 
     Parameters
@@ -57,11 +64,15 @@ def write_report(out_dir, only=None, progress: bool = True) -> Path:
         Run only the sections whose title contains this text.
     progress : bool
         Print each section's progress and time.
+    fast : bool
+        The fast configuration (see :func:`sections`; ``flexrobot paper --fast``), said in the report's header.
+    workers : int, optional
+        Worker processes of the sweeps (default: the machine's cores).
 
     Examples
     --------
-    The whole report takes most of an hour (``make paper``); a title that matches no section writes the
-    report's header only:
+    The whole report takes many minutes (``make paper``), the fast one about a minute; a title that matches no
+    section writes the report's header only:
 
     >>> import tempfile
     >>> report = write_report(tempfile.mkdtemp(), only="no such section", progress=False)
@@ -71,7 +82,7 @@ def write_report(out_dir, only=None, progress: bool = True) -> Path:
     out = Path(out_dir)
     (out / "figures").mkdir(parents=True, exist_ok=True)
     parts = []
-    todo = [(t, f) for t, f in sections(out, progress) if only is None or only in t]
+    todo = [(t, f) for t, f in sections(out, progress, fast, workers) if only is None or only in t]
     wall0 = time.perf_counter()
     for i, (title, func) in enumerate(todo):
         if progress:
@@ -91,6 +102,10 @@ def write_report(out_dir, only=None, progress: bool = True) -> Path:
         f"total wall time {time.perf_counter() - wall0:.0f} s. Reproduce with `make paper`.",
         "",
     ]
+    if fast:
+        header += ["**Fast configuration** (`flexrobot paper --fast`): runs of milliseconds, one load, a few "
+                   "controllers, a coarse mesh. It exercises every section; its numbers and verdicts mean nothing.",
+                   ""]
     report = out / "report.md"
     atomic_write(report, "\n".join(header) + "\n" + "\n".join(parts))
     return report

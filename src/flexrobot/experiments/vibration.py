@@ -19,7 +19,7 @@ from ..dynamics import PrescribedDriveRun, linearized_modes
 from ..metrics import TAIL_FROM_S, max_mm
 from ..plots import save_figure, subplots
 from ..trajectories import paper_circle
-from .control_runs import LOADS, ControlRuns
+from .control_runs import ControlRuns
 
 #: The runs of the study: (label, registry name or "prescribed", line style).
 RUNS = (("prescribed drives (no feedback)", "prescribed", "k:"), ("PID, paper gains + τ0", "pid-ff", "--"),
@@ -101,7 +101,7 @@ def vibration_section(out, runs: ControlRuns) -> str:
              "tip spectrum peak (Hz, µm) | platform error spectrum peak (Hz, mm) | max platform rotation (µrad) | "
              "max platform error X / Y / Z (mm) |", "|---|---|---|---|---|---|---|---|"]
     mode_lines, verdict = [], []
-    for k in LOADS:
+    for k in runs.settings.loads:
         modes = first_modes(runs.config, k)
         mode_lines.append(f"k = {k}: " + ", ".join(f"{f:.1f}" for f in modes) + " Hz")
         results = [(label, runs.run(name, k), style) for label, name, style in RUNS]
@@ -167,11 +167,11 @@ def vibration_section(out, runs: ControlRuns) -> str:
                          f"{rot:.1f} | {' / '.join(f'{v:.3f}' for v in max_mm(r))} |")
     lines += ["Natural frequencies (drives locked) at the circle's start: " + "; ".join(mode_lines) + ".", ""]
     lines += table
-    for k in LOADS:
+    for k in runs.settings.loads:
         lines += ["", f"![tip deflection per axis, k = {k}](figures/vibration_tip_xyz_k{k}.png)", "",
                   f"![spectra, k = {k}](figures/vibration_spectra_k{k}.png)"]
     lines += ["", "Vibration for t ≥ 1 s (norm of the X / Y / Z columns, µm), per load: "]
-    for k in LOADS:
+    for k in runs.settings.loads:
         row = {label: v for kk, label, v in verdict if kk == k}
         pres = row[RUNS[0][0]]
         quieter = [label for label, v in row.items() if label != RUNS[0][0] and v < pres]

@@ -228,7 +228,7 @@ def _row(c: Comparison, stiffening: str) -> str:
 
 
 def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: bool = True,
-                       mesh_load: float | None = 3.0) -> str:
+                       mesh_load: float | None = 3.0, meshes=(4, 8, 16), sag_meshes=(2, 4, 8, 16)) -> str:
     """Report section: our model against Exudyn (issues 4 and 9), with and without geometric stiffening.
 
     Parameters
@@ -243,6 +243,10 @@ def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: b
         Also run the linear floating frame (no geometric stiffening) for each load > 0.
     mesh_load : float, optional
         Load of the mesh study and of the paper-circle runs; None leaves them out.
+    meshes : sequence of int
+        Beam elements per driven link of the mesh study (both engines).
+    sag_meshes : sequence of int
+        Beam elements per driven link of the static sag's mesh convergence (both engines).
 
     Returns
     -------
@@ -287,7 +291,7 @@ def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: b
         lines += ["", f"### Mesh study on both sides (flexible, stiffening on, load k = {mesh_load:g})", "",
                   "| elements (both) | max Δτ / RMS τ | max Δdeviation / peak, X/Y/Z | peak deviation (Exudyn, mm) |",
                   "|---|---|---|---|"]
-        for n, c in mesh_study(mesh_load, t_end_s):
+        for n, c in mesh_study(mesh_load, t_end_s, meshes):
             lines.append(f"| {n} | " + ", ".join(f"{100 * x:.3f} %" for x in c.torque_max_diff_rel) + " | "
                          + ", ".join(f"{100 * x:.2f} %" for x in c.deviation_max_diff_rel) + " | "
                          + " / ".join(f"{x:.4f}" for x in np.abs(c.exudyn.deviation_mm).max(axis=0)) + " |")
@@ -310,7 +314,7 @@ def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: b
                          + f" | {'yes' if c.passed else '**no**'} |")
     lines += ["", "### Mesh convergence of the static sag (load k = 3, mm)", "",
               "| elements | flexrobot X / Y / Z | Exudyn X / Y / Z |", "|---|---|---|"]
-    for n, ours, exu in static_sag_convergence(meshes=(2, 4, 8, 16)):
+    for n, ours, exu in static_sag_convergence(meshes=sag_meshes):
         lines.append(f"| {n} | " + " / ".join(f"{x:.4f}" for x in ours) + " | " + " / ".join(f"{x:.4f}" for x in exu) + " |")
     lines += ["", "With geometric stiffening the two independent models agree: the gap left at a given mesh is "
               "the discretisation of Exudyn's 2-node beams (its sag converges as h², ours is converged at 4 "

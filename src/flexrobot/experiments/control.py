@@ -11,16 +11,24 @@ import numpy as np
 
 from ..control.pid import candidate_label, default_pid_candidates
 from ..metrics import TAIL_FROM_S, max_mm, tail_rms_mm, vibration_um
-from ..plots import save_figure, subplots
-from ..runs import T_PID_TUNE_S, T_RECORD_S, TRAINING, Scenario, fit_recording, network, training_split
+from ..runs import TRAINING, Scenario, fit_recording, network, training_split
 from ..control.excitation import validation_trajectory
+from .figures import (
+    axis_figure,
+    convergence_figure,
+    deflection_figure,
+    error_index_figure,
+    feedforward_figure,
+    image,
+    robustness_figure,
+    torque_figure,
+)
 from .control_runs import (
     DISTURBANCE_CONTROLLERS,
     DISTURBANCE_HZ,
     DISTURBANCE_NM,
     FEEDFORWARD_CONTROLLERS,
     HIDDEN_LOAD,
-    PLANTS,
     TASK_PID,
     MASS_ERROR,
     ROBUST_CONTROLLERS,
@@ -79,45 +87,6 @@ def _measurement_note():
 
 
 # --------------------------------------------------------------------------------------------------------
-# Figures
-
-def _axis_figure(curves, title, path, t_max=None, ylim=None):
-    """Per-axis platform error (mm) against time, paper style. ``curves``: list of (label, Results, style)."""
-    fig, axes = subplots(3, 1, figsize=(7.5, 7), sharex=True)
-    for label, res, style in curves:
-        sel = slice(None) if t_max is None else res.t_s <= t_max
-        for i in range(3):
-            axes[i].plot(res.t_s[sel], res.deviation_mm[sel, i], style, lw=1.0, label=label)
-    for i, ax in enumerate(axes):
-        ax.set_ylabel(f"{AXES[i]} error (mm)")
-        ax.grid(True, alpha=0.3)
-        if ylim is not None:
-            ax.set_ylim(*ylim[i])
-    axes[0].legend(fontsize=8, loc="best")
-    axes[0].set_title(title)
-    axes[-1].set_xlabel("time t (s)")
-    save_figure(fig, path)
-
-
-def _torque_figure(curves, title, path):
-    fig, axes = subplots(3, 1, figsize=(7.5, 6.5), sharex=True)
-    for label, res, style in curves:
-        for i in range(3):
-            axes[i].plot(res.t_s, res.tau_Nm[:, i], style, lw=0.8, label=label)
-    for i, ax in enumerate(axes):
-        ax.set_ylabel(f"τ{i + 1} (N·m)")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=8)
-    axes[0].set_title(title)
-    axes[-1].set_xlabel("time t (s)")
-    save_figure(fig, path)
-
-
-def _img(name, alt):
-    return f"![{alt}](figures/{name})"
-
-
-# --------------------------------------------------------------------------------------------------------
 # Sections
 
 def training_section(out, runs: ControlRuns) -> str:
@@ -130,7 +99,7 @@ def training_section(out, runs: ControlRuns) -> str:
     y = rec["targets"][train_idx]
     lines = ["## Offline training of the RBF network (Table 3, Fig. 10, Table 4)", "",
              f"Samples: the torque that the nominal model misses, d = τ − τ_nominal(θ, θ̇, θ̈) per drive (N·m), from a "
-             f"{T_RECORD_S:g} s recorded run of the untrained ASMNN along the training trajectory (a Lissajous "
+             f"{runs.settings.t_record_s:g} s recorded run of the untrained ASMNN along the training trajectory (a Lissajous "
              "figure over the working region, ±0.11 m in X and Y, ±0.03 m in Z about (0, 0, −0.7) m, "
              f"`control.excitation.training_trajectory`; not the test circle) on the unloaded robot (k = {load}): "
              "the network is trained once, without knowledge of the test load, and used under every load "
@@ -202,18 +171,10 @@ def training_section(out, runs: ControlRuns) -> str:
               "nominal model's mass error and the friction leave; much of the rest is vibration and sensor noise "
               "(θ̈ from differenced encoder rates), which no function of x can predict.", ""]
     # Fig. 10
-    fig, ax = subplots(figsize=(7, 4))
-    for n in runs.settings.hidden_units:
-        e = np.mean([tr.error_index for tr in fits[n].training], axis=0)
-        ax.semilogy(np.arange(len(e)), e, label=f"n = {n}")
-    ax.axhline(float(np.mean(target)), color="k", ls=":", lw=0.8, label="target")
-    ax.set_xlabel("training step")
-    ax.set_ylabel("error index E (N²·m²), mean of the drives")
-    ax.set_title(f"Offline training, k = {load} (paper Fig. 10)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    save_figure(fig, fig_dir / "control_fig10_error_index.png")
-    lines += [_img("control_fig10_error_index.png", "Fig. 10 error index"), ""]
+    error_index_figure([(n, np.mean([tr.error_index for tr in fits[n].training], axis=0))
+                        for n in runs.settings.hidden_units], float(np.mean(target)), load,
+                       fig_dir / "control_fig10_error_index.png")
+    lines += [image("control_fig10_error_index.png", "Fig. 10 error index"), ""]
     # Table 4: samples of a separate validation run (not interleaved with the training samples)
     net = network(5)
     w5 = fits[5].weights
@@ -221,7 +182,7 @@ def training_section(out, runs: ControlRuns) -> str:
     n_val = len(val["targets"])
     pick = np.linspace(n_val // 6, n_val - 1, 3).astype(int)
     lines += ["Table 4: the trained n = 5 network on three samples of a separate recorded run along the validation "
-              f"trajectory ({T_RECORD_S:g} s, same robot and recorder; none of its samples is a training sample; "
+              f"trajectory ({runs.settings.t_record_s:g} s, same robot and recorder; none of its samples is a training sample; "
               "normalised input x_i of drive i; target and output in N·m). Paper: outputs close to the targets.", "",
               "| sample (t, s) | drive | input x_i (e, ė, P_d,x, P_d,y, P_d,z) | target (N·m) | output (N·m) |",
               "|---|---|---|---|---|"]
@@ -271,23 +232,8 @@ def convergence_section(out, runs: ControlRuns) -> str:
     fig_dir = out / "figures"
     plants = [(e, runs.results(spec)) for (c, spec) in runs.groups()["plants"] for e in [c["engine"]]]
     styles = {"flexrobot-rigid": "k:", "flexrobot": "-", "exudyn": "--"}
-    fig, axes = subplots(4, 1, figsize=(7.5, 9), sharex=True)
-    for e, r in plants:
-        sel = r.t_s <= 0.5
-        for i in range(3):
-            axes[i].plot(r.t_s[sel], r.deviation_mm[sel, i], styles[e], lw=1.0, label=PLANT_LABELS[e])
-        tips = [r.extra[k] for k in ("tip_deflection1_m", "tip_deflection2_m", "tip_deflection3_m") if k in r.extra]
-        if tips and e != "flexrobot-rigid":
-            axes[3].plot(r.t_s[sel], 1e3 * np.max(tips, axis=0)[sel], styles[e], lw=1.0, label=PLANT_LABELS[e])
-    for i in range(3):
-        axes[i].set_ylabel(f"{AXES[i]} error (mm)")
-        axes[i].grid(True, alpha=0.3)
-    axes[3].set_ylabel("largest driven-link tip\nelastic deflection (mm)")
-    axes[3].grid(True, alpha=0.3)
-    axes[0].legend(fontsize=7)
-    axes[0].set_title("Tracking error, ASMNN, k = 0, first 0.5 s, three plants (paper Figs. 11-13)")
-    axes[-1].set_xlabel("time t (s)")
-    save_figure(fig, fig_dir / "control_fig11_13_convergence.png")
+    convergence_figure([(PLANT_LABELS[e], r, styles[e], e != "flexrobot-rigid") for e, r in plants],
+                       fig_dir / "control_fig11_13_convergence.png")
     lines = ["## Convergence of the tracking error on three plants (Figs. 11-13)", "",
              "Paper circle (Eq. 35) from rest: the desired velocity jumps to 0.2 m/s along Y at t = 0. ASMNN, k = 0, "
              "each plant with its own pretraining recording. The paper compares its numerical model with its "
@@ -308,7 +254,7 @@ def convergence_section(out, runs: ControlRuns) -> str:
         len(ours["flexrobot"].t_s) == len(ours["exudyn"].t_s)) else float("nan")
     rig = np.abs(ours["flexrobot"].deviation_mm - ours["flexrobot-rigid"].deviation_mm).max() if (
         len(ours["flexrobot"].t_s) == len(ours["flexrobot-rigid"].t_s)) else float("nan")
-    lines += ["", _img("control_fig11_13_convergence.png", "Figs. 11-13"), "",
+    lines += ["", image("control_fig11_13_convergence.png", "Figs. 11-13"), "",
               f"Largest difference of the platform error between our flexible plant and Exudyn's: {diff:.3f} mm; "
               f"between our flexible and rigid plants: {rig:.3f} mm. The jump is along Y, so Y carries the initial "
               "error; its size is set by the collocated damping (≈ 130 N·m·s/rad, limited by the 1 kHz loop and the "
@@ -322,8 +268,8 @@ def payload_section(out, runs: ControlRuns) -> str:
     fig_dir = out / "figures"
     styles = {0: "-", 3: "--", 5: ":"}
     curves = [(f"k = {k}", runs.run("asmnn", k), styles[k]) for k in runs.settings.loads]
-    _axis_figure(curves, "Tracking error under payload, ASMNN (paper Figs. 14-16)", fig_dir / "control_fig14_16_payload.png")
-    _axis_figure(curves, "Tracking error under payload, ASMNN, zoom", fig_dir / "control_fig14_16_payload_zoom.png",
+    axis_figure(curves, "Tracking error under payload, ASMNN (paper Figs. 14-16)", fig_dir / "control_fig14_16_payload.png")
+    axis_figure(curves, "Tracking error under payload, ASMNN, zoom", fig_dir / "control_fig14_16_payload_zoom.png",
                  ylim=[(-0.5, 0.5)] * 3)
     lines = ["## Tracking under payload (Figs. 14-16)", "",
              "ASMNN on the paper circle with the payload k × 10.8 kg on the plant, unknown to the nominal model "
@@ -344,8 +290,8 @@ def payload_section(out, runs: ControlRuns) -> str:
     for k in runs.settings.loads:
         v, r = runs.run("asmnn", k, pretraining_load=None), runs.run("asmnn", k)
         lines.append(f"| {k} | {_axes3(max_mm(v))}{_status(v)} | {_axes3(tail_rms_mm(v), 4)} | {_axes3(max_mm(r))} |")
-    lines += ["", _img("control_fig14_16_payload.png", "Figs. 14-16"), "",
-              _img("control_fig14_16_payload_zoom.png", "Figs. 14-16 zoom"), "",
+    lines += ["", image("control_fig14_16_payload.png", "Figs. 14-16"), "",
+              image("control_fig14_16_payload_zoom.png", "Figs. 14-16 zoom"), "",
               "Paper: the vibration grows with the load, is suppressed and settles. Ours: the same trend; the heavier "
               "the payload, the larger the initial error from the velocity jump (the true inertia is up to 12× the "
               "nominal one) and the slower the decay of the payload's oscillation on the servo stiffness.", ""]
@@ -357,21 +303,7 @@ def deflection_section(out, runs: ControlRuns) -> str:
     fig_dir = out / "figures"
     curves = [("PID, paper gains", runs.run("pid", 0), "--"), ("ASMNN", runs.run("asmnn", 0), "-"),
               ("no feedback: drives prescribed on the rigid IK", runs.run("prescribed", 0), "k:")]
-    fig, axes = subplots(4, 1, figsize=(7.5, 9), sharex=True)
-    for label, r, style in curves:
-        for i in range(3):
-            axes[i].plot(r.t_s, 1e3 * r.extra[f"tip_deflection{i + 1}_m"], style, lw=0.9, label=label)
-        axes[3].plot(r.t_s, np.linalg.norm(r.deviation_mm, axis=1), style, lw=0.9, label=label)
-    for i in range(3):
-        axes[i].set_ylabel(f"chain {i + 1} tip defl. (mm)")
-        axes[i].grid(True, alpha=0.3)
-    axes[3].set_ylabel("platform error norm (mm)")
-    axes[3].set_yscale("log")
-    axes[3].grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=8)
-    axes[0].set_title("Driven-link tip elastic deflection, k = 0 (paper Figs. 17-19)")
-    axes[-1].set_xlabel("time t (s)")
-    save_figure(fig, fig_dir / "control_fig17_19_deflection.png")
+    deflection_figure(curves, fig_dir / "control_fig17_19_deflection.png")
     lines = ["## Elastic deflection of the driven links with and without feedback (Figs. 17-19)", "",
              "Tip deflection of each driven link in its floating frame (norm, mm), k = 0, paper circle. 'No feedback': "
              "the drives are prescribed on the rigid inverse kinematics (the joint motion of an ideal, infinitely "
@@ -386,7 +318,7 @@ def deflection_section(out, runs: ControlRuns) -> str:
         lines.append(f"| {label}{_status(r)} | {_axes3(tips)} | {vibration_um(r):.2f} | "
                      f"{vibration_um(r, t0_s=TAIL_FROM_S):.2f} | {'—' if se is None else f'{se.max():.4f}'} | "
                      f"{_axes3(max_mm(r), 2)} |")
-    lines += ["", _img("control_fig17_19_deflection.png", "Figs. 17-19"), "",
+    lines += ["", image("control_fig17_19_deflection.png", "Figs. 17-19"), "",
               "Vibration: RMS over the chains of the tip deflection minus its 0.1 s moving average. Paper: the "
               "vibration is smaller with the controller. Ours, honestly: against the ideal prescribed motion, "
               "feedback adds vibration — the stiff loop turns the velocity jump and the sensor noise (encoders "
@@ -425,10 +357,10 @@ def table5_section(out, runs: ControlRuns) -> str:
         below = int(np.sum(ma < mc))
         tail = tail_rms_mm(a)
         checks.append((k, half, below, mc, tail))
-        _axis_figure([("PID, paper gains", p, "--"), ("ASMNN", a, "-")],
+        axis_figure([("PID, paper gains", p, "--"), ("ASMNN", a, "-")],
                      f"Platform tracking error, PID vs ASMNN, k = {k} (paper Figs. 22-24)",
                      fig_dir / f"control_fig22_24_k{k}{suffix}.png")
-        _torque_figure([("PID, paper gains", p, "--"), ("ASMNN", a, "-")],
+        torque_figure([("PID, paper gains", p, "--"), ("ASMNN", a, "-")],
                        f"Drive torques, PID vs ASMNN, k = {k}", fig_dir / f"control_torques_k{k}{suffix}.png")
     lines += ["", "Targets of the project (issue 3), measured:", "",
               "| k | ASMNN ≤ ½ PID on every axis | ASMNN below CTC on ≥ 2 axes (CTC max X / Y / Z, mm) | "
@@ -438,8 +370,8 @@ def table5_section(out, runs: ControlRuns) -> str:
         lines.append(f"| {k} | {'✓' if half else '✗'} | {'✓' if below >= 2 else '✗'} ({below} of 3; {_axes3(mc)}) | "
                      f"{_axes3(tail, 4)}{tail_ok} |")
     for k in runs.settings.loads:
-        lines += ["", _img(f"control_fig22_24_k{k}{suffix}.png", f"Figs. 22-24 k={k}"), "",
-                  _img(f"control_torques_k{k}{suffix}.png", f"torques k={k}")]
+        lines += ["", image(f"control_fig22_24_k{k}{suffix}.png", f"Figs. 22-24 k={k}"), "",
+                  image(f"control_torques_k{k}{suffix}.png", f"torques k={k}")]
     lines += ["", "Read with care: our PID is the paper's numbers in one interpretation (SI, drive space, no "
               "feedforward); on this robot it is a weak controller (gravity alone leaves ≈ 0.1 rad at K_P = 100 "
               "N·m/rad), so the reductions above are far larger than the paper's 12-50 %: against this strawman "
@@ -502,19 +434,7 @@ def feedforward_section(out, runs: ControlRuns) -> str:
     _, flex = runs.tau0("flexible")
     d = flex - rigid
     rms = np.sqrt(np.mean(rigid**2, axis=0))
-    fig, axes = subplots(2, 1, figsize=(7.5, 6), sharex=True)
-    for i in range(3):
-        axes[0].plot(t, rigid[:, i], "--", lw=0.9, label=f"τ0,{i + 1} rigid")
-        axes[0].plot(t, flex[:, i], "-", lw=0.9, label=f"τ0,{i + 1} flexible")
-        axes[1].plot(t, d[:, i], lw=0.9, label=f"drive {i + 1}")
-    axes[0].set_ylabel("τ0 (N·m)")
-    axes[1].set_ylabel("flexible − rigid (N·m)")
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, ncol=2)
-    axes[0].set_title("Feedforward τ0 (Eq. 12) on the paper circle: rigid and flexible nominal model")
-    axes[1].set_xlabel("time t (s)")
-    save_figure(fig, fig_dir / "control_feedforward_tau0.png")
+    feedforward_figure(t, rigid, flex, fig_dir / "control_feedforward_tau0.png")
     lines = ["## The feedforward of Eq. 12 from the rigid and from the flexible nominal model", "",
              "The paper's feedforward uses the rigid-flexible coupled model (M0, C0, K0, G0). `feedforward=\"rigid\"` "
              "(the default) is the rigid nominal model's inverse dynamics; `feedforward=\"flexible\"` is the drive "
@@ -525,7 +445,7 @@ def feedforward_section(out, runs: ControlRuns) -> str:
              f"RMS {_axes3(np.sqrt(np.mean(d**2, axis=0)))} N·m, i.e. {_axes3(100 * np.sqrt(np.mean(d**2, axis=0)) / rms, 2)} % "
              f"of the rigid τ0's RMS; for t ≥ {TAIL_FROM_S:g} s: max {_axes3(_peak_abs(d[t >= TAIL_FROM_S]))} N·m "
              "(the difference is the links' vibration excited by the velocity jump, and their sag).", "",
-             _img("control_feedforward_tau0.png", "tau0 rigid and flexible"), "", _describe(runs), "",
+             image("control_feedforward_tau0.png", "tau0 rigid and flexible"), "", _describe(runs), "",
              "| k | controller | τ0 | max X / Y / Z (mm) | RMS t ≥ 1 s X / Y / Z (mm) | RMS τ (N·m) | vibration (µm) | "
              "vibration t ≥ 1 s (µm) |", "|---|---|---|---|---|---|---|---|"]
     for k in runs.settings.loads:
@@ -551,7 +471,7 @@ def disturbance_section(out, runs: ControlRuns) -> str:
     fig_dir = out / "figures"
     grid = runs.groups()["disturbance"]
     res = {c["controller"]: runs.results(spec) for c, spec in grid}
-    _axis_figure([(n, r, st) for (n, r), st in zip(res.items(), ("--", "-.", "-"))],
+    axis_figure([(n, r, st) for (n, r), st in zip(res.items(), ("--", "-.", "-"))],
                  f"Platform error under a {DISTURBANCE_NM:g} N·m, {DISTURBANCE_HZ:g} Hz drive disturbance, k = 0",
                  fig_dir / "control_disturbance.png")
     lines = ["## Disturbance rejection (beyond the paper)", "",
@@ -564,7 +484,7 @@ def disturbance_section(out, runs: ControlRuns) -> str:
         r = res[n]
         lines.append(f"| {n}{_status(r)} | {_axes3(max_mm(r))} | {_axes3(tail_rms_mm(r), 4)} | "
                      f"{_axes3(tail_rms_mm(runs.run(n, 0)), 4)} | {np.mean(r.summary()['rms_torque_Nm']):.2f} |")
-    lines += ["", _img("control_disturbance.png", "disturbance rejection"), ""]
+    lines += ["", image("control_disturbance.png", "disturbance rejection"), ""]
     return "\n".join(lines) + "\n"
 
 
@@ -602,8 +522,8 @@ def comparison_section(out, runs: ControlRuns) -> str:
             lines.append(f"| {k} | " + " | ".join(_f(c, 2) for c in tun.costs) + f" | {candidate_label(tun.gains)} |")
     for k in runs.settings.loads:
         curves = [(n, runs.run(n, k), st) for n, st in (("pid-tuned", "--"), ("ctc", "-."), ("smc-bl", ":"), ("asmnn", "-"))]
-        _axis_figure(curves, f"Platform tracking error, tuned controllers, k = {k}", fig_dir / f"control_compare_k{k}.png")
-        lines += ["", _img(f"control_compare_k{k}.png", f"comparison k={k}")]
+        axis_figure(curves, f"Platform tracking error, tuned controllers, k = {k}", fig_dir / f"control_compare_k{k}.png")
+        lines += ["", image(f"control_compare_k{k}.png", f"comparison k={k}")]
     lines += ["", "Pure against boundary-layer sliding mode (SPEC §4): `smc` switches with s/‖s‖ at 1 kHz, `smc-bl` "
               "with s/max(‖s‖, φ); compare their chattering, strain energy and vibration columns.", ""]
     return "\n".join(lines) + "\n"
@@ -645,17 +565,11 @@ def robustness_section(out, runs: ControlRuns) -> str:
     for e in runs.settings.mass_errors:
         lines.append(f"| {100 * e:.0f} % | " + " | ".join(_axes3(tail_rms_mm(runs.run(n, ROBUST_LOAD, e)), 4)
                                                           for n in ROBUST_CONTROLLERS) + " |")
-    fig, ax = subplots(figsize=(7, 4))
-    for n, st in zip(ROBUST_CONTROLLERS, ("s--", "^-.", "v:", "o-")):
-        ax.semilogy([100 * e for e in runs.settings.mass_errors], [float(np.linalg.norm(tail_rms_mm(runs.run(n, ROBUST_LOAD, e))))
-                                                     for e in runs.settings.mass_errors], st, label=n)
-    ax.set_xlabel("nominal mass error e (%)")
-    ax.set_ylabel("RMS error for t ≥ 1 s, norm of X, Y, Z (mm)")
-    ax.set_title(f"Robustness to the nominal mass error, k = {ROBUST_LOAD}")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    save_figure(fig, fig_dir / "control_robustness.png")
-    lines += ["", _img("control_robustness.png", "robustness"), "",
+    robustness_figure([(n, st, [float(np.linalg.norm(tail_rms_mm(runs.run(n, ROBUST_LOAD, e))))
+                                for e in runs.settings.mass_errors])
+                       for n, st in zip(ROBUST_CONTROLLERS, ("s--", "^-.", "v:", "o-"))],
+                      runs.settings.mass_errors, ROBUST_LOAD, fig_dir / "control_robustness.png")
+    lines += ["", image("control_robustness.png", "robustness"), "",
               f"Wall time of the control runs so far: {runs.stats['wall_s']:.0f} s for {runs.stats['cases']} distinct cases with {runs.workers} worker(s).", ""]
     return "\n".join(lines) + "\n"
 

@@ -87,6 +87,10 @@ class Settings:
         Length of the prescribed-drive runs of the model and cross-check sections (s).
     t_spinup_s : float
         Length of the spin-up benchmark of the stiffening section (s).
+    cross_check_loads : tuple of float
+        Payloads k of the Exudyn cross-check.
+    cross_check_meshes, sag_meshes : tuple of int
+        Beam elements of the cross-check's mesh study and of its static sag's mesh convergence.
 
     Examples
     --------
@@ -105,6 +109,9 @@ class Settings:
     elements: int | None = None
     t_model_s: float = 3.5
     t_spinup_s: float = 20.0
+    cross_check_loads: tuple = (0, 3, 5)
+    cross_check_meshes: tuple = (4, 8, 16)
+    sag_meshes: tuple = (2, 4, 8, 16)
 
 
 #: The paper's experiments (``make paper``).
@@ -114,7 +121,8 @@ FULL = Settings()
 FAST = Settings(t_test_s=0.03, loads=(0,), mass_errors=(0.0, MASS_ERROR), hidden_units=(3, 5),
                 controllers=("pid", "pid-ff", "pid-tuned", "ctc", "smc-bl", "asmnn"),
                 ablations=("asmnn", "asmnn-no-network", "asmnn-no-sliding"), t_record_s=0.05, t_tune_s=0.02,
-                elements=2, t_model_s=0.02, t_spinup_s=0.2)
+                elements=2, t_model_s=0.02, t_spinup_s=0.2, cross_check_loads=(0, 3), cross_check_meshes=(2,),
+                sag_meshes=(1, 2))
 
 
 def canonical(spec: RunSpec) -> RunSpec:

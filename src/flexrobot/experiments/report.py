@@ -49,7 +49,8 @@ def sections(out, progress: bool = True, fast: bool = False, workers: int | None
         *[(title, partial(func, runs=runs)) for title, func in control.SECTIONS],
         *[(title, partial(func, runs=runs)) for title, func in vibration.SECTIONS],
         ("claims: the paper's claims beside our measured answers", partial(control.claims_section, runs=runs)),
-        ("cross-check: Exudyn", partial(compare.compare_experiment, t_end_s=t_model)),
+        ("cross-check: Exudyn", partial(compare.compare_experiment, t_end_s=t_model, loads=settings.cross_check_loads,
+                                        meshes=settings.cross_check_meshes, sag_meshes=settings.sag_meshes)),
     ]
 
 

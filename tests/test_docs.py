@@ -23,10 +23,7 @@ NOT_YET_DOCUMENTED = (
     "flexrobot.dynamics",
     "flexrobot.inverse_dynamics",
     "flexrobot.control",
-    "flexrobot.experiments.control",
     "flexrobot.experiments.vibration_control",
-    "flexrobot.experiments.vibration",
-    "flexrobot.experiments.control_runs",
 )
 
 #: The CLI's command functions (``cmd_*`` in this module) are exempt: the CLI's interface is its ``--help``,

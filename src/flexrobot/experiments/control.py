@@ -24,6 +24,9 @@ from .figures import (
     torque_figure,
 )
 from .control_runs import (
+    FAST,
+    FULL,
+    TABLE5_CONTROLLERS,
     DISTURBANCE_CONTROLLERS,
     DISTURBANCE_HZ,
     DISTURBANCE_NM,
@@ -90,7 +93,31 @@ def _measurement_note():
 # Sections
 
 def training_section(out, runs: ControlRuns) -> str:
-    """Table 3 (hidden units), Fig. 10 (error index), Table 4 (test samples)."""
+    """Table 3 (hidden units), Fig. 10 (error index), Table 4 (test samples): the offline training on the
+    unloaded robot's recording, the networks of n hidden units in closed loop on the validation trajectory and on
+    the test circle, and Table 4 on a separate validation recording.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the closed-loop networks it reads:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> [n for n, _ in runs.hidden_units("paper-circle")]
+    [3, 5]
+    """
     fig_dir = out / "figures"
     load = 0
     rec = runs.recording(load)
@@ -228,7 +255,30 @@ def _convergence(res, i):
 
 
 def convergence_section(out, runs: ControlRuns) -> str:
-    """Figs. 11-13 on three plants: convergence of the tracking error per axis (paper circle, velocity jump)."""
+    """Figs. 11-13 on three plants: convergence of the tracking error per axis (paper circle, velocity jump):
+    the rigid model (the paper's numerical model), our flexible plant and Exudyn's (its simulation model).
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the plants it reads:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> [c["engine"] for c, _ in runs.groups()["plants"]]
+    ['flexrobot-rigid', 'flexrobot', 'exudyn']
+    """
     fig_dir = out / "figures"
     plants = [(e, runs.results(spec)) for (c, spec) in runs.groups()["plants"] for e in [c["engine"]]]
     styles = {"flexrobot-rigid": "k:", "flexrobot": "-", "exudyn": "--"}
@@ -264,7 +314,30 @@ def convergence_section(out, runs: ControlRuns) -> str:
 
 
 def payload_section(out, runs: ControlRuns) -> str:
-    """Figs. 14-16: tracking under payload k = 0, 3, 5."""
+    """Figs. 14-16: the ASMNN's tracking under the payloads of ``runs.settings.loads``, trained once on
+    the unloaded robot, and the variant pretrained per load.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the loads it reads:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> runs.settings.loads, FULL.loads
+    ((0,), (0, 3, 5))
+    """
     fig_dir = out / "figures"
     styles = {0: "-", 3: "--", 5: ":"}
     curves = [(f"k = {k}", runs.run("asmnn", k), styles[k]) for k in runs.settings.loads]
@@ -299,7 +372,30 @@ def payload_section(out, runs: ControlRuns) -> str:
 
 
 def deflection_section(out, runs: ControlRuns) -> str:
-    """Figs. 17-19: tip elastic deflection of the driven links with and without feedback control."""
+    """Figs. 17-19: tip elastic deflection of the driven links with and without feedback control (the
+    paper's PID, the ASMNN, the drives prescribed on the rigid IK, and tau_0 alone), k = 0.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the open-loop case it reads besides the controllers:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> [c["controller"] for c, _ in runs.groups()["feedforward"]]
+    ['feedforward']
+    """
     fig_dir = out / "figures"
     curves = [("PID, paper gains", runs.run("pid", 0), "--"), ("ASMNN", runs.run("asmnn", 0), "-"),
               ("no feedback: drives prescribed on the rigid IK", runs.run("prescribed", 0), "k:")]
@@ -332,7 +428,31 @@ def deflection_section(out, runs: ControlRuns) -> str:
 
 
 def table5_section(out, runs: ControlRuns) -> str:
-    """Figs. 22-24 and Table 5: the paper's PID against the ASMNN, per load."""
+    """Figs. 22-24 and Table 5: the paper's PID against the ASMNN, per load, and the fair Table 5 (the
+    ASMNN against ``pid-ff``, ``pid-tuned``, ``ctc``; on the paper robot also the task-space reading of the
+    paper's gains).
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the controllers it reads:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> TABLE5_CONTROLLERS
+    ('pid', 'pid-ff', 'pid-tuned', 'ctc', 'asmnn')
+    """
     fig_dir = out / "figures"
     suffix = "" if runs.variant == "paper-robot" else f"_{runs.variant}"
     robot = "" if not suffix else f", robot `{runs.variant}`"
@@ -428,7 +548,30 @@ def _fair_table5(runs: ControlRuns) -> list:
 
 
 def feedforward_section(out, runs: ControlRuns) -> str:
-    """tau_0 of Eq. 12 from the rigid and from the flexible nominal model: the torques and what they do."""
+    """tau_0 of Eq. 12 from the rigid and from the flexible nominal model: the torques and what they
+    do to tracking, torque and vibration for pid-ff, smc-bl and the ASMNN at every load.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the controllers it runs with the flexible tau_0:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> sorted({c["controller"] for c, _ in runs.groups()["feedforward-flexible"]})
+    ['asmnn', 'feedforward', 'pid-ff', 'smc-bl']
+    """
     fig_dir = out / "figures"
     t, rigid = runs.tau0("rigid")
     _, flex = runs.tau0("flexible")
@@ -467,7 +610,30 @@ def feedforward_section(out, runs: ControlRuns) -> str:
 
 
 def disturbance_section(out, runs: ControlRuns) -> str:
-    """Disturbance rejection: a sinusoidal torque on every drive (Scenario.disturbance_Nm)."""
+    """Disturbance rejection: a sinusoidal torque on every drive (``Scenario.disturbance_Nm``), k = 0,
+    against the undisturbed runs.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the controllers it disturbs:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> [c["controller"] for c, _ in runs.groups()["disturbance"]]
+    ['pid-ff', 'ctc', 'asmnn']
+    """
     fig_dir = out / "figures"
     grid = runs.groups()["disturbance"]
     res = {c["controller"]: runs.results(spec) for c, spec in grid}
@@ -489,7 +655,30 @@ def disturbance_section(out, runs: ControlRuns) -> str:
 
 
 def comparison_section(out, runs: ControlRuns) -> str:
-    """Every controller x every load: accuracy, settling, torque, chattering, elastic energy."""
+    """Every controller x every load: accuracy, settling, torque, chattering, elastic energy, and the
+    ``pid-tuned`` selection per load.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the controllers it compares:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> runs.settings.controllers[:3]
+    ('pid', 'pid-ff', 'pid-tuned')
+    """
     fig_dir = out / "figures"
     lines = ["## Every controller under every load (beyond the paper)", "",
              "Paper circle, one revolution (π s). Chattering: total variation of the drive torque per second, "
@@ -530,7 +719,30 @@ def comparison_section(out, runs: ControlRuns) -> str:
 
 
 def ablation_section(out, runs: ControlRuns) -> str:
-    """The ASMNN's parts removed one at a time."""
+    """The ASMNN's parts removed one at a time (``runs.settings.ablations``; ``asmnn-no-network`` is
+    ``smc-bl``, one run).
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the variants it reads:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> runs.settings.ablations
+    ('asmnn', 'asmnn-no-network', 'asmnn-no-sliding')
+    """
     lines = ["## Ablation of the ASMNN (beyond the paper)", "",
              "`asmnn-no-network`: τ_d = 0 (the sliding mode controller with the ASMNN's gains; identical to `smc-bl`, "
              "the same run); `asmnn-no-pretrain`: zero initial weights, online adaptation only; `asmnn-no-sliding`: "
@@ -548,7 +760,30 @@ def ablation_section(out, runs: ControlRuns) -> str:
 
 
 def robustness_section(out, runs: ControlRuns) -> str:
-    """Sweep of the nominal model's mass error."""
+    """Sweep of the nominal model's mass error (``runs.settings.mass_errors``) at k = ROBUST_LOAD, for
+    ROBUST_CONTROLLERS.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the cases it reads:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> len(runs.groups()["robustness"]) == len(ROBUST_CONTROLLERS) * len(runs.settings.mass_errors)
+    True
+    """
     fig_dir = out / "figures"
     lines = ["## Robustness to the nominal mass error (beyond the paper)", "",
              f"Load k = {ROBUST_LOAD}; the nominal driving link, driven link and platform are (1 + e) times the true "
@@ -575,7 +810,31 @@ def robustness_section(out, runs: ControlRuns) -> str:
 
 
 def table5_printed_modulus_section(out, runs: ControlRuns) -> str:
-    """Table 5 again on the ``table2-as-printed`` robot (driven link E = 2.07e11 Pa)."""
+    """Table 5 again on the ``table2-as-printed`` robot (driven link E = 2.07e11 Pa): only its
+    own cases (``TABLE5_CONTROLLERS`` x loads) are computed on that robot.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the cases of that robot:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> printed = ControlRuns(tempfile.mkdtemp(), "table2-as-printed", settings=FAST, groups=("table5",))
+    >>> len(printed.grid()) == len(TABLE5_CONTROLLERS) * len(FAST.loads)
+    True
+    """
     printed = ControlRuns(out, "table2-as-printed", workers=runs.workers, progress=runs.progress,
                           settings=runs.settings, groups=("table5",))
     return table5_section(out, printed)
@@ -598,7 +857,30 @@ SECTIONS = [
 
 
 def claims_section(out, runs: ControlRuns) -> str:
-    """Every claim of the paper beside our measured answer: reproduced / not reproduced / only in one reading."""
+    """Every claim of the paper beside our measured answer: reproduced / not reproduced / only in one
+    reading, from the cases of the sections above.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the heaviest load its payload claim is judged at:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> max(runs.settings.loads), max(FULL.loads)
+    (0, 5)
+    """
     from .vibration import _vibration_per_axis_um
 
     rows = []

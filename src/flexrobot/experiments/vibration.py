@@ -19,7 +19,7 @@ from ..dynamics import PrescribedDriveRun, linearized_modes
 from ..metrics import TAIL_FROM_S, max_mm
 from ..plots import save_figure, subplots
 from ..trajectories import paper_circle
-from .control_runs import ControlRuns
+from .control_runs import FAST, ControlRuns
 
 #: The runs of the study: (label, registry name or "prescribed", line style).
 RUNS = (("prescribed drives (no feedback)", "prescribed", "k:"), ("PID, paper gains + τ0", "pid-ff", "--"),
@@ -33,7 +33,24 @@ AXES = "xyz"
 
 def first_modes(config, load: float, n: int = N_MODES) -> np.ndarray:
     """The first ``n`` natural frequencies (Hz) of the robot with payload ``load``, drives locked, about the
-    static equilibrium at the paper circle's first point."""
+    static equilibrium at the paper circle's first point (:func:`flexrobot.dynamics.linearized_modes`).
+
+    Parameters
+    ----------
+    config : RobotConfig
+        The robot.
+    load : float
+        Payload k (x the links' total mass).
+    n : int
+        How many frequencies.
+
+    Examples
+    --------
+    >>> from flexrobot.config import default_config
+    >>> f = first_modes(default_config().with_fem(elements=1), 0.0, 2)
+    >>> len(f), bool(f[0] <= f[1])
+    (2, True)
+    """
     run = PrescribedDriveRun(config.with_load(load), paper_circle(), 0.01)
     state = run.initial_state(0.0)
     freq = linearized_modes(run.system, state.q, state.lam)
@@ -41,7 +58,27 @@ def first_modes(config, load: float, n: int = N_MODES) -> np.ndarray:
 
 
 def spectrum(t_s, y):
-    """One-sided amplitude spectrum (units of y) of ``y`` over t >= SPECTRUM_FROM_S, mean removed, Hann window."""
+    """One-sided amplitude spectrum (units of y) of ``y`` over t >= SPECTRUM_FROM_S, mean removed, Hann window.
+
+    Parameters
+    ----------
+    t_s : array (K,)
+        Uniform sample times (s).
+    y : array (K,)
+        The signal.
+
+    Returns
+    -------
+    (array, array)
+        Frequencies (Hz) and amplitudes (units of y); a single zero bin if fewer than 16 samples remain.
+
+    Examples
+    --------
+    >>> t = np.arange(0.0, 2.0, 1e-3)
+    >>> f, a = spectrum(t, 3e-5 * np.sin(2 * np.pi * 40.0 * t))
+    >>> round(float(f[np.argmax(a)])), round(float(a.max()) * 1e5, 1)
+    (40, 3.0)
+    """
     sel = t_s >= SPECTRUM_FROM_S
     y = np.asarray(y, dtype=float)[sel]
     if len(y) < 16:
@@ -84,7 +121,30 @@ def _peak(freq, amp, lo: float = 5.0):
 
 
 def vibration_section(out, runs: ControlRuns) -> str:
-    """Per-axis tip deflection (Figs. 17-19 layout), spectra with the modes marked, the platform's rotations."""
+    """Per-axis tip deflection (Figs. 17-19 layout), spectra with the modes marked, the platform's
+    rotations, for the runs of :data:`RUNS` at every load.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the runs it reads per load:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> [name for _, name, _ in RUNS]
+    ['prescribed', 'pid-ff', 'ctc', 'asmnn']
+    """
     fig_dir = out / "figures"
     lines = ["## Vibration study: tip deflection per axis, spectra, modes, platform rotation (Figs. 17-19)", "",
              "Each driven link's tip elastic deflection along the global X / Y / Z axes (the floating-frame "
@@ -184,7 +244,30 @@ def vibration_section(out, runs: ControlRuns) -> str:
 
 
 def geometry_section(out, runs: ControlRuns) -> str:
-    """A drawing of the robot (base, chains, platform) at the paper circle's first point."""
+    """A drawing of the robot (base, chains, platform) at the paper circle's first point, in its static
+    equilibrium.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the robot it draws:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> runs.config.name
+    'paper-robot'
+    """
     from ..animation import RobotDrawing, _figure
     from ..system import RobotModel
 

@@ -32,6 +32,7 @@ def test_the_table2_robot_computes_only_table5s_controllers():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(1800)  # about a minute of CPU; many more on a saturated machine
 def test_the_fast_report_runs_every_section(tmp_path):
     report = write_report(tmp_path, progress=False, fast=True, workers=1).read_text()
     assert "**Fast configuration**" in report

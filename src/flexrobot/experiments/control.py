@@ -119,6 +119,7 @@ def training_section(out, runs: ControlRuns) -> str:
     [3, 5]
     """
     fig_dir = out / "figures"
+    units = runs.settings.hidden_units
     load = 0
     rec = runs.recording(load)
     n_all = len(rec["targets"])
@@ -138,7 +139,7 @@ def training_section(out, runs: ControlRuns) -> str:
              "", _describe(runs, load), ""]
     # reference: the least-squares optimum of each network
     fits, ls_err = {}, {}
-    for n in runs.settings.hidden_units:
+    for n in units:
         net = network(n)
         errs = []
         for i in range(3):
@@ -146,8 +147,8 @@ def training_section(out, runs: ControlRuns) -> str:
             w, *_ = np.linalg.lstsq(h, y[:, i], rcond=None)
             errs.append(0.5 * float(np.mean((h @ w - y[:, i]) ** 2)))
         ls_err[n] = np.array(errs)
-    target = 1.05 * ls_err[runs.settings.hidden_units[0]]  # reachable by every (nested) network
-    for n in runs.settings.hidden_units:
+    target = 1.05 * ls_err[units[0]]  # reachable by every (nested) network
+    for n in units:
         fits[n] = fit_recording(rec, n, target_error=None)
         # steps to the common target, per drive
     closed = {}
@@ -157,7 +158,7 @@ def training_section(out, runs: ControlRuns) -> str:
             norm = np.linalg.norm(r.deviation_mm, axis=1)
             closed[(traj_name, n)] = (float(norm.max()), float(np.sqrt(np.mean(norm**2))), _status(r))
     lines += ["Steps to target: the first step at which the error index E (Eq. 24) of every drive is within 5 % of "
-              f"the least-squares optimum of the n = {runs.settings.hidden_units[0]} network (the centres are nested, so every "
+              f"the least-squares optimum of the n = {units[0]} network (the centres are nested, so every "
               "larger network can reach it). Error: RMS of the fit, √(2E), over the three drives, in N·m — ours are "
               "torques, the paper's are in mm (it does not say of what).", "",
               "Closed loop (what the paper's mm suggest): the ASMNN with the n-unit network, trained once "
@@ -168,7 +169,7 @@ def training_section(out, runs: ControlRuns) -> str:
               "least-squares optimum (N·m) | closed loop, validation: max / RMS (mm) | closed loop, paper circle: "
               "max / RMS (mm) |", "|---|---|---|---|---|---|---|---|"]
     table = {}
-    for n in runs.settings.hidden_units:
+    for n in units:
         res = fits[n]
         steps = []
         for i, tr in enumerate(res.training):
@@ -182,11 +183,11 @@ def training_section(out, runs: ControlRuns) -> str:
         cv, ct = closed[("validation", n)], closed[("paper-circle", n)]
         lines.append(f"| {n} | {ps} | {reached if reached is not None else 'not reached'} | {pe} | {rms:.3f} | {opt:.3f} "
                      f"| {cv[0]:.3f} / {cv[1]:.4f}{cv[2]} | {ct[0]:.3f} / {ct[1]:.4f}{ct[2]} |")
-    best_val = min(runs.settings.hidden_units, key=lambda n: closed[("validation", n)][1])
-    best_test = min(runs.settings.hidden_units, key=lambda n: closed[("paper-circle", n)][1])
-    best_fit = min(runs.settings.hidden_units, key=lambda n: table[n][1])
-    spread_val = max(closed[("validation", n)][1] for n in runs.settings.hidden_units) / min(closed[("validation", n)][1]
-                                                                            for n in runs.settings.hidden_units)
+    best_val = min(units, key=lambda n: closed[("validation", n)][1])
+    best_test = min(units, key=lambda n: closed[("paper-circle", n)][1])
+    best_fit = min(units, key=lambda n: table[n][1])
+    spread_val = (max(closed[("validation", n)][1] for n in units)
+                  / min(closed[("validation", n)][1] for n in units))
     lines += ["", f"Is n = 5 best here? Training residual: n = {best_fit} is lowest (it falls with n, as a nested "
               f"least-squares fit must). Closed loop, validation trajectory: n = {best_val} has the lowest RMS error "
               f"(the RMS errors of the four networks are within a factor {spread_val:.2f} of each other); on the test "
@@ -199,7 +200,7 @@ def training_section(out, runs: ControlRuns) -> str:
               "(θ̈ from differenced encoder rates), which no function of x can predict.", ""]
     # Fig. 10
     error_index_figure([(n, np.mean([tr.error_index for tr in fits[n].training], axis=0))
-                        for n in runs.settings.hidden_units], float(np.mean(target)), load,
+                        for n in units], float(np.mean(target)), load,
                        fig_dir / "control_fig10_error_index.png")
     lines += [image("control_fig10_error_index.png", "Fig. 10 error index"), ""]
     # Table 4: samples of a separate validation run (not interleaved with the training samples)
@@ -741,7 +742,7 @@ def ablation_section(out, runs: ControlRuns) -> str:
     >>> import tempfile
     >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
     >>> runs.settings.ablations
-    ('asmnn', 'asmnn-no-network', 'asmnn-no-sliding')
+    ('asmnn', 'asmnn-no-network', 'asmnn-no-pretrain')
     """
     lines = ["## Ablation of the ASMNN (beyond the paper)", "",
              "`asmnn-no-network`: τ_d = 0 (the sliding mode controller with the ASMNN's gains; identical to `smc-bl`, "

@@ -119,8 +119,8 @@ FULL = Settings()
 #: Short runs, one load, a few controllers, a coarse mesh: every section and code path of the report in
 #: about a minute (the numbers mean nothing; ``flexrobot paper --fast``, the test suite).
 FAST = Settings(t_test_s=0.03, loads=(0,), mass_errors=(MASS_ERROR,), hidden_units=(3, 5),
-                controllers=("pid", "pid-ff", "pid-tuned", "ctc", "smc-bl", "asmnn"),
-                ablations=("asmnn", "asmnn-no-network", "asmnn-no-sliding"), t_record_s=0.05, t_tune_s=0.02,
+                controllers=tuple(dict.fromkeys(TABLE5_CONTROLLERS + ROBUST_CONTROLLERS)), ablations=ABLATIONS[:3],
+                t_record_s=0.05, t_tune_s=0.02,
                 elements=2, t_model_s=0.02, t_spinup_s=0.2, cross_check_loads=(3,), cross_check_meshes=(2,),
                 sag_meshes=(1, 2))
 

@@ -14,14 +14,6 @@ import re
 
 import flexrobot
 
-#: Modules being rewritten on other branches this session; each is documented when it lands on main, and
-#: this tuple is emptied then. A module here is skipped with everything under it ("a.b" covers "a.b.c").
-NOT_YET_DOCUMENTED = (
-    "flexrobot.experiments.control",
-    "flexrobot.experiments.vibration",
-    "flexrobot.experiments.control_runs",
-)
-
 #: The CLI's command functions (``cmd_*`` in this module) are exempt: the CLI's interface is its ``--help``,
 #: which tests/test_cli.py exercises; ``main`` is documented like any other function.
 CLI_MODULE = "flexrobot.cli"
@@ -75,15 +67,11 @@ def signature_names(obj) -> list:
     return names
 
 
-def _skipped(module_name: str) -> bool:
-    return any(module_name == m or module_name.startswith(m + ".") for m in NOT_YET_DOCUMENTED)
-
-
 def public_objects():
     """(qualified name, object, kind) of every public function, class, method and property in the package."""
     for info in pkgutil.walk_packages(flexrobot.__path__, prefix="flexrobot."):
         name = info.name
-        if any(part.startswith("_") for part in name.split(".")) or _skipped(name):
+        if any(part.startswith("_") for part in name.split(".")):
             continue
         module = importlib.import_module(name)
         for attr, obj in sorted(vars(module).items()):

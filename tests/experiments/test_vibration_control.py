@@ -7,7 +7,7 @@ import pytest
 
 from flexrobot.config import default_config
 from flexrobot.experiments import vibration_control as vc
-from flexrobot.experiments.control_runs import ControlRuns
+from flexrobot.experiments.control_runs import FULL, ControlRuns, canonical
 from flexrobot.results import Results
 from flexrobot.runs import RunSpec
 from flexrobot.sweep import _case_dir
@@ -33,6 +33,7 @@ class FakeRuns:
         self.base = RunSpec(controller="pid", trajectory="paper-circle", t_end_s=math.pi, mass_error=0.10,
                             config=default_config("paper-robot"))
         self.config = self.base.config
+        self.settings = FULL
         self.dir = tmp_path / "sweeps"
         self.plus_error_mm = plus_error_mm
         self.asked = []
@@ -59,8 +60,8 @@ def fake(tmp_path):
 
 def test_the_sections_read_the_report_s_own_paper_circle_cases(tmp_path):
     runs = ControlRuns(tmp_path, progress=False)
-    report_keys = {spec.key() for grid in runs.groups().values() for _, spec in grid}
-    mine = vc.specs(runs)
+    report_keys = {canonical(spec).key() for grid in runs.groups().values() for _, spec in grid}
+    mine = [canonical(spec) for spec in vc.specs(runs)]
     assert all(spec.key() in report_keys for spec in mine[:-1])  # nothing new but the pick-and-place case
     assert mine[-1].key() not in report_keys and mine[-1].load == vc.PICK_LOAD
 

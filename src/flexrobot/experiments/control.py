@@ -11,23 +11,29 @@ import numpy as np
 
 from ..control.pid import candidate_label, default_pid_candidates
 from ..metrics import TAIL_FROM_S, max_mm, tail_rms_mm, vibration_um
-from ..plots import save_figure, subplots
-from ..runs import T_PID_TUNE_S, T_RECORD_S, TRAINING, Scenario, fit_recording, network, training_split
+from ..runs import TRAINING, Scenario, fit_recording, network, training_split
 from ..control.excitation import validation_trajectory
+from .figures import (
+    axis_figure,
+    convergence_figure,
+    deflection_figure,
+    error_index_figure,
+    feedforward_figure,
+    image,
+    robustness_figure,
+    torque_figure,
+)
 from .control_runs import (
-    ABLATIONS,
-    CONTROLLERS,
+    FAST,
+    FULL,
+    TABLE5_CONTROLLERS,
     DISTURBANCE_CONTROLLERS,
     DISTURBANCE_HZ,
     DISTURBANCE_NM,
     FEEDFORWARD_CONTROLLERS,
     HIDDEN_LOAD,
-    HIDDEN_UNITS,
-    LOADS,
-    PLANTS,
     TASK_PID,
     MASS_ERROR,
-    MASS_ERRORS,
     ROBUST_CONTROLLERS,
     ROBUST_LOAD,
     ControlRuns,
@@ -56,6 +62,11 @@ def _settling(res) -> str:
     return "—" if t is None else f"{t:.3f}"
 
 
+def _peak_abs(a):
+    """Largest |a| per column (NaN for no rows: a run shorter than the tail)."""
+    return np.abs(a).max(axis=0) if len(a) else np.full(a.shape[1:], np.nan)
+
+
 def _axes3(v, d=3):
     return " / ".join(_f(float(x), d) for x in v)
 
@@ -79,50 +90,36 @@ def _measurement_note():
 
 
 # --------------------------------------------------------------------------------------------------------
-# Figures
-
-def _axis_figure(curves, title, path, t_max=None, ylim=None):
-    """Per-axis platform error (mm) against time, paper style. ``curves``: list of (label, Results, style)."""
-    fig, axes = subplots(3, 1, figsize=(7.5, 7), sharex=True)
-    for label, res, style in curves:
-        sel = slice(None) if t_max is None else res.t_s <= t_max
-        for i in range(3):
-            axes[i].plot(res.t_s[sel], res.deviation_mm[sel, i], style, lw=1.0, label=label)
-    for i, ax in enumerate(axes):
-        ax.set_ylabel(f"{AXES[i]} error (mm)")
-        ax.grid(True, alpha=0.3)
-        if ylim is not None:
-            ax.set_ylim(*ylim[i])
-    axes[0].legend(fontsize=8, loc="best")
-    axes[0].set_title(title)
-    axes[-1].set_xlabel("time t (s)")
-    save_figure(fig, path)
-
-
-def _torque_figure(curves, title, path):
-    fig, axes = subplots(3, 1, figsize=(7.5, 6.5), sharex=True)
-    for label, res, style in curves:
-        for i in range(3):
-            axes[i].plot(res.t_s, res.tau_Nm[:, i], style, lw=0.8, label=label)
-    for i, ax in enumerate(axes):
-        ax.set_ylabel(f"τ{i + 1} (N·m)")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=8)
-    axes[0].set_title(title)
-    axes[-1].set_xlabel("time t (s)")
-    save_figure(fig, path)
-
-
-def _img(name, alt):
-    return f"![{alt}](figures/{name})"
-
-
-# --------------------------------------------------------------------------------------------------------
 # Sections
 
 def training_section(out, runs: ControlRuns) -> str:
-    """Table 3 (hidden units), Fig. 10 (error index), Table 4 (test samples)."""
+    """Table 3 (hidden units), Fig. 10 (error index), Table 4 (test samples): the offline training on the
+    unloaded robot's recording, the networks of n hidden units in closed loop on the validation trajectory and on
+    the test circle, and Table 4 on a separate validation recording.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the closed-loop networks it reads:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> [n for n, _ in runs.hidden_units("paper-circle")]
+    [3, 5]
+    """
     fig_dir = out / "figures"
+    units = runs.settings.hidden_units
     load = 0
     rec = runs.recording(load)
     n_all = len(rec["targets"])
@@ -130,7 +127,7 @@ def training_section(out, runs: ControlRuns) -> str:
     y = rec["targets"][train_idx]
     lines = ["## Offline training of the RBF network (Table 3, Fig. 10, Table 4)", "",
              f"Samples: the torque that the nominal model misses, d = τ − τ_nominal(θ, θ̇, θ̈) per drive (N·m), from a "
-             f"{T_RECORD_S:g} s recorded run of the untrained ASMNN along the training trajectory (a Lissajous "
+             f"{runs.settings.t_record_s:g} s recorded run of the untrained ASMNN along the training trajectory (a Lissajous "
              "figure over the working region, ±0.11 m in X and Y, ±0.03 m in Z about (0, 0, −0.7) m, "
              f"`control.excitation.training_trajectory`; not the test circle) on the unloaded robot (k = {load}): "
              "the network is trained once, without knowledge of the test load, and used under every load "
@@ -142,7 +139,7 @@ def training_section(out, runs: ControlRuns) -> str:
              "", _describe(runs, load), ""]
     # reference: the least-squares optimum of each network
     fits, ls_err = {}, {}
-    for n in HIDDEN_UNITS:
+    for n in units:
         net = network(n)
         errs = []
         for i in range(3):
@@ -150,8 +147,8 @@ def training_section(out, runs: ControlRuns) -> str:
             w, *_ = np.linalg.lstsq(h, y[:, i], rcond=None)
             errs.append(0.5 * float(np.mean((h @ w - y[:, i]) ** 2)))
         ls_err[n] = np.array(errs)
-    target = 1.05 * ls_err[HIDDEN_UNITS[0]]  # reachable by every (nested) network
-    for n in HIDDEN_UNITS:
+    target = 1.05 * ls_err[units[0]]  # reachable by every (nested) network
+    for n in units:
         fits[n] = fit_recording(rec, n, target_error=None)
         # steps to the common target, per drive
     closed = {}
@@ -161,7 +158,7 @@ def training_section(out, runs: ControlRuns) -> str:
             norm = np.linalg.norm(r.deviation_mm, axis=1)
             closed[(traj_name, n)] = (float(norm.max()), float(np.sqrt(np.mean(norm**2))), _status(r))
     lines += ["Steps to target: the first step at which the error index E (Eq. 24) of every drive is within 5 % of "
-              f"the least-squares optimum of the n = {HIDDEN_UNITS[0]} network (the centres are nested, so every "
+              f"the least-squares optimum of the n = {units[0]} network (the centres are nested, so every "
               "larger network can reach it). Error: RMS of the fit, √(2E), over the three drives, in N·m — ours are "
               "torques, the paper's are in mm (it does not say of what).", "",
               "Closed loop (what the paper's mm suggest): the ASMNN with the n-unit network, trained once "
@@ -172,7 +169,7 @@ def training_section(out, runs: ControlRuns) -> str:
               "least-squares optimum (N·m) | closed loop, validation: max / RMS (mm) | closed loop, paper circle: "
               "max / RMS (mm) |", "|---|---|---|---|---|---|---|---|"]
     table = {}
-    for n in HIDDEN_UNITS:
+    for n in units:
         res = fits[n]
         steps = []
         for i, tr in enumerate(res.training):
@@ -186,11 +183,11 @@ def training_section(out, runs: ControlRuns) -> str:
         cv, ct = closed[("validation", n)], closed[("paper-circle", n)]
         lines.append(f"| {n} | {ps} | {reached if reached is not None else 'not reached'} | {pe} | {rms:.3f} | {opt:.3f} "
                      f"| {cv[0]:.3f} / {cv[1]:.4f}{cv[2]} | {ct[0]:.3f} / {ct[1]:.4f}{ct[2]} |")
-    best_val = min(HIDDEN_UNITS, key=lambda n: closed[("validation", n)][1])
-    best_test = min(HIDDEN_UNITS, key=lambda n: closed[("paper-circle", n)][1])
-    best_fit = min(HIDDEN_UNITS, key=lambda n: table[n][1])
-    spread_val = max(closed[("validation", n)][1] for n in HIDDEN_UNITS) / min(closed[("validation", n)][1]
-                                                                            for n in HIDDEN_UNITS)
+    best_val = min(units, key=lambda n: closed[("validation", n)][1])
+    best_test = min(units, key=lambda n: closed[("paper-circle", n)][1])
+    best_fit = min(units, key=lambda n: table[n][1])
+    spread_val = (max(closed[("validation", n)][1] for n in units)
+                  / min(closed[("validation", n)][1] for n in units))
     lines += ["", f"Is n = 5 best here? Training residual: n = {best_fit} is lowest (it falls with n, as a nested "
               f"least-squares fit must). Closed loop, validation trajectory: n = {best_val} has the lowest RMS error "
               f"(the RMS errors of the four networks are within a factor {spread_val:.2f} of each other); on the test "
@@ -202,18 +199,10 @@ def training_section(out, runs: ControlRuns) -> str:
               "nominal model's mass error and the friction leave; much of the rest is vibration and sensor noise "
               "(θ̈ from differenced encoder rates), which no function of x can predict.", ""]
     # Fig. 10
-    fig, ax = subplots(figsize=(7, 4))
-    for n in HIDDEN_UNITS:
-        e = np.mean([tr.error_index for tr in fits[n].training], axis=0)
-        ax.semilogy(np.arange(len(e)), e, label=f"n = {n}")
-    ax.axhline(float(np.mean(target)), color="k", ls=":", lw=0.8, label="target")
-    ax.set_xlabel("training step")
-    ax.set_ylabel("error index E (N²·m²), mean of the drives")
-    ax.set_title(f"Offline training, k = {load} (paper Fig. 10)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    save_figure(fig, fig_dir / "control_fig10_error_index.png")
-    lines += [_img("control_fig10_error_index.png", "Fig. 10 error index"), ""]
+    error_index_figure([(n, np.mean([tr.error_index for tr in fits[n].training], axis=0))
+                        for n in units], float(np.mean(target)), load,
+                       fig_dir / "control_fig10_error_index.png")
+    lines += [image("control_fig10_error_index.png", "Fig. 10 error index"), ""]
     # Table 4: samples of a separate validation run (not interleaved with the training samples)
     net = network(5)
     w5 = fits[5].weights
@@ -221,7 +210,7 @@ def training_section(out, runs: ControlRuns) -> str:
     n_val = len(val["targets"])
     pick = np.linspace(n_val // 6, n_val - 1, 3).astype(int)
     lines += ["Table 4: the trained n = 5 network on three samples of a separate recorded run along the validation "
-              f"trajectory ({T_RECORD_S:g} s, same robot and recorder; none of its samples is a training sample; "
+              f"trajectory ({runs.settings.t_record_s:g} s, same robot and recorder; none of its samples is a training sample; "
               "normalised input x_i of drive i; target and output in N·m). Paper: outputs close to the targets.", "",
               "| sample (t, s) | drive | input x_i (e, ė, P_d,x, P_d,y, P_d,z) | target (N·m) | output (N·m) |",
               "|---|---|---|---|---|"]
@@ -248,7 +237,7 @@ def training_section(out, runs: ControlRuns) -> str:
               f"{worst[0]:.1f} N·m (t = {worst[1][0]:.3f} s, drive {worst[1][1]}): single samples carry the "
               "vibration and the noise of θ̈ that no function of x predicts, so only the RMS over many samples "
               "says how well the network generalises. The pretrained weights of every test run (loads "
-              f"{', '.join(map(str, LOADS))}) are these, from the unloaded robot's recording.", ""]
+              f"{', '.join(map(str, runs.settings.loads))}) are these, from the unloaded robot's recording.", ""]
     return "\n".join(lines) + "\n"
 
 
@@ -267,27 +256,35 @@ def _convergence(res, i):
 
 
 def convergence_section(out, runs: ControlRuns) -> str:
-    """Figs. 11-13 on three plants: convergence of the tracking error per axis (paper circle, velocity jump)."""
+    """Figs. 11-13 on three plants: convergence of the tracking error per axis (paper circle, velocity jump):
+    the rigid model (the paper's numerical model), our flexible plant and Exudyn's (its simulation model).
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the plants it reads:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> [c["engine"] for c, _ in runs.groups()["plants"]]
+    ['flexrobot-rigid', 'flexrobot', 'exudyn']
+    """
     fig_dir = out / "figures"
     plants = [(e, runs.results(spec)) for (c, spec) in runs.groups()["plants"] for e in [c["engine"]]]
     styles = {"flexrobot-rigid": "k:", "flexrobot": "-", "exudyn": "--"}
-    fig, axes = subplots(4, 1, figsize=(7.5, 9), sharex=True)
-    for e, r in plants:
-        sel = r.t_s <= 0.5
-        for i in range(3):
-            axes[i].plot(r.t_s[sel], r.deviation_mm[sel, i], styles[e], lw=1.0, label=PLANT_LABELS[e])
-        tips = [r.extra[k] for k in ("tip_deflection1_m", "tip_deflection2_m", "tip_deflection3_m") if k in r.extra]
-        if tips and e != "flexrobot-rigid":
-            axes[3].plot(r.t_s[sel], 1e3 * np.max(tips, axis=0)[sel], styles[e], lw=1.0, label=PLANT_LABELS[e])
-    for i in range(3):
-        axes[i].set_ylabel(f"{AXES[i]} error (mm)")
-        axes[i].grid(True, alpha=0.3)
-    axes[3].set_ylabel("largest driven-link tip\nelastic deflection (mm)")
-    axes[3].grid(True, alpha=0.3)
-    axes[0].legend(fontsize=7)
-    axes[0].set_title("Tracking error, ASMNN, k = 0, first 0.5 s, three plants (paper Figs. 11-13)")
-    axes[-1].set_xlabel("time t (s)")
-    save_figure(fig, fig_dir / "control_fig11_13_convergence.png")
+    convergence_figure([(PLANT_LABELS[e], r, styles[e], e != "flexrobot-rigid") for e, r in plants],
+                       fig_dir / "control_fig11_13_convergence.png")
     lines = ["## Convergence of the tracking error on three plants (Figs. 11-13)", "",
              "Paper circle (Eq. 35) from rest: the desired velocity jumps to 0.2 m/s along Y at t = 0. ASMNN, k = 0, "
              "each plant with its own pretraining recording. The paper compares its numerical model with its "
@@ -308,7 +305,7 @@ def convergence_section(out, runs: ControlRuns) -> str:
         len(ours["flexrobot"].t_s) == len(ours["exudyn"].t_s)) else float("nan")
     rig = np.abs(ours["flexrobot"].deviation_mm - ours["flexrobot-rigid"].deviation_mm).max() if (
         len(ours["flexrobot"].t_s) == len(ours["flexrobot-rigid"].t_s)) else float("nan")
-    lines += ["", _img("control_fig11_13_convergence.png", "Figs. 11-13"), "",
+    lines += ["", image("control_fig11_13_convergence.png", "Figs. 11-13"), "",
               f"Largest difference of the platform error between our flexible plant and Exudyn's: {diff:.3f} mm; "
               f"between our flexible and rigid plants: {rig:.3f} mm. The jump is along Y, so Y carries the initial "
               "error; its size is set by the collocated damping (≈ 130 N·m·s/rad, limited by the 1 kHz loop and the "
@@ -318,12 +315,35 @@ def convergence_section(out, runs: ControlRuns) -> str:
 
 
 def payload_section(out, runs: ControlRuns) -> str:
-    """Figs. 14-16: tracking under payload k = 0, 3, 5."""
+    """Figs. 14-16: the ASMNN's tracking under the payloads of ``runs.settings.loads``, trained once on
+    the unloaded robot, and the variant pretrained per load.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the loads it reads:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> runs.settings.loads, FULL.loads
+    ((0,), (0, 3, 5))
+    """
     fig_dir = out / "figures"
     styles = {0: "-", 3: "--", 5: ":"}
-    curves = [(f"k = {k}", runs.run("asmnn", k), styles[k]) for k in LOADS]
-    _axis_figure(curves, "Tracking error under payload, ASMNN (paper Figs. 14-16)", fig_dir / "control_fig14_16_payload.png")
-    _axis_figure(curves, "Tracking error under payload, ASMNN, zoom", fig_dir / "control_fig14_16_payload_zoom.png",
+    curves = [(f"k = {k}", runs.run("asmnn", k), styles[k]) for k in runs.settings.loads]
+    axis_figure(curves, "Tracking error under payload, ASMNN (paper Figs. 14-16)", fig_dir / "control_fig14_16_payload.png")
+    axis_figure(curves, "Tracking error under payload, ASMNN, zoom", fig_dir / "control_fig14_16_payload_zoom.png",
                  ylim=[(-0.5, 0.5)] * 3)
     lines = ["## Tracking under payload (Figs. 14-16)", "",
              "ASMNN on the paper circle with the payload k × 10.8 kg on the plant, unknown to the nominal model "
@@ -332,7 +352,7 @@ def payload_section(out, runs: ControlRuns) -> str:
              _describe(runs), "",
              "| k | max error X / Y / Z (mm) | RMS error X / Y / Z (mm) | RMS for t ≥ 1 s (mm) | settling time (s) |",
              "|---|---|---|---|---|"]
-    for k in LOADS:
+    for k in runs.settings.loads:
         r = runs.run("asmnn", k)
         s = r.summary()
         lines.append(f"| {k} | {_axes3(max_mm(r))} | {_axes3(s['rms_dev_mm'].values())} | {_axes3(tail_rms_mm(r), 4)} "
@@ -341,11 +361,11 @@ def payload_section(out, runs: ControlRuns) -> str:
               "load through its training samples):", "",
               "| k | max error X / Y / Z (mm) | RMS for t ≥ 1 s (mm) | trained once (unloaded): max X / Y / Z (mm) |",
               "|---|---|---|---|"]
-    for k in LOADS:
+    for k in runs.settings.loads:
         v, r = runs.run("asmnn", k, pretraining_load=None), runs.run("asmnn", k)
         lines.append(f"| {k} | {_axes3(max_mm(v))}{_status(v)} | {_axes3(tail_rms_mm(v), 4)} | {_axes3(max_mm(r))} |")
-    lines += ["", _img("control_fig14_16_payload.png", "Figs. 14-16"), "",
-              _img("control_fig14_16_payload_zoom.png", "Figs. 14-16 zoom"), "",
+    lines += ["", image("control_fig14_16_payload.png", "Figs. 14-16"), "",
+              image("control_fig14_16_payload_zoom.png", "Figs. 14-16 zoom"), "",
               "Paper: the vibration grows with the load, is suppressed and settles. Ours: the same trend; the heavier "
               "the payload, the larger the initial error from the velocity jump (the true inertia is up to 12× the "
               "nominal one) and the slower the decay of the payload's oscillation on the servo stiffness.", ""]
@@ -353,25 +373,34 @@ def payload_section(out, runs: ControlRuns) -> str:
 
 
 def deflection_section(out, runs: ControlRuns) -> str:
-    """Figs. 17-19: tip elastic deflection of the driven links with and without feedback control."""
+    """Figs. 17-19: tip elastic deflection of the driven links with and without feedback control (the
+    paper's PID, the ASMNN, the drives prescribed on the rigid IK, and tau_0 alone), k = 0.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the open-loop case it reads besides the controllers:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> [c["controller"] for c, _ in runs.groups()["feedforward"]]
+    ['feedforward']
+    """
     fig_dir = out / "figures"
     curves = [("PID, paper gains", runs.run("pid", 0), "--"), ("ASMNN", runs.run("asmnn", 0), "-"),
               ("no feedback: drives prescribed on the rigid IK", runs.run("prescribed", 0), "k:")]
-    fig, axes = subplots(4, 1, figsize=(7.5, 9), sharex=True)
-    for label, r, style in curves:
-        for i in range(3):
-            axes[i].plot(r.t_s, 1e3 * r.extra[f"tip_deflection{i + 1}_m"], style, lw=0.9, label=label)
-        axes[3].plot(r.t_s, np.linalg.norm(r.deviation_mm, axis=1), style, lw=0.9, label=label)
-    for i in range(3):
-        axes[i].set_ylabel(f"chain {i + 1} tip defl. (mm)")
-        axes[i].grid(True, alpha=0.3)
-    axes[3].set_ylabel("platform error norm (mm)")
-    axes[3].set_yscale("log")
-    axes[3].grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=8)
-    axes[0].set_title("Driven-link tip elastic deflection, k = 0 (paper Figs. 17-19)")
-    axes[-1].set_xlabel("time t (s)")
-    save_figure(fig, fig_dir / "control_fig17_19_deflection.png")
+    deflection_figure(curves, fig_dir / "control_fig17_19_deflection.png")
     lines = ["## Elastic deflection of the driven links with and without feedback (Figs. 17-19)", "",
              "Tip deflection of each driven link in its floating frame (norm, mm), k = 0, paper circle. 'No feedback': "
              "the drives are prescribed on the rigid inverse kinematics (the joint motion of an ideal, infinitely "
@@ -386,7 +415,7 @@ def deflection_section(out, runs: ControlRuns) -> str:
         lines.append(f"| {label}{_status(r)} | {_axes3(tips)} | {vibration_um(r):.2f} | "
                      f"{vibration_um(r, t0_s=TAIL_FROM_S):.2f} | {'—' if se is None else f'{se.max():.4f}'} | "
                      f"{_axes3(max_mm(r), 2)} |")
-    lines += ["", _img("control_fig17_19_deflection.png", "Figs. 17-19"), "",
+    lines += ["", image("control_fig17_19_deflection.png", "Figs. 17-19"), "",
               "Vibration: RMS over the chains of the tip deflection minus its 0.1 s moving average. Paper: the "
               "vibration is smaller with the controller. Ours, honestly: against the ideal prescribed motion, "
               "feedback adds vibration — the stiff loop turns the velocity jump and the sensor noise (encoders "
@@ -400,7 +429,31 @@ def deflection_section(out, runs: ControlRuns) -> str:
 
 
 def table5_section(out, runs: ControlRuns) -> str:
-    """Figs. 22-24 and Table 5: the paper's PID against the ASMNN, per load."""
+    """Figs. 22-24 and Table 5: the paper's PID against the ASMNN, per load, and the fair Table 5 (the
+    ASMNN against ``pid-ff``, ``pid-tuned``, ``ctc``; on the paper robot also the task-space reading of the
+    paper's gains).
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the controllers it reads:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> TABLE5_CONTROLLERS
+    ('pid', 'pid-ff', 'pid-tuned', 'ctc', 'asmnn')
+    """
     fig_dir = out / "figures"
     suffix = "" if runs.variant == "paper-robot" else f"_{runs.variant}"
     robot = "" if not suffix else f", robot `{runs.variant}`"
@@ -414,7 +467,7 @@ def table5_section(out, runs: ControlRuns) -> str:
     lines.append(f"| paper | RBF (ASMNN) | {pa[0]} | {pa[1]} | {pa[2]} |")
     lines.append(f"| paper | reduction | {pr[0]} % | {pr[1]} % | {pr[2]} % |")
     checks = []
-    for k in LOADS:
+    for k in runs.settings.loads:
         p, a, c = runs.run("pid", k), runs.run("asmnn", k), runs.run("ctc", k)
         mp, ma, mc = max_mm(p), max_mm(a), max_mm(c)
         red = 100.0 * (1.0 - ma / mp)
@@ -425,10 +478,10 @@ def table5_section(out, runs: ControlRuns) -> str:
         below = int(np.sum(ma < mc))
         tail = tail_rms_mm(a)
         checks.append((k, half, below, mc, tail))
-        _axis_figure([("PID, paper gains", p, "--"), ("ASMNN", a, "-")],
+        axis_figure([("PID, paper gains", p, "--"), ("ASMNN", a, "-")],
                      f"Platform tracking error, PID vs ASMNN, k = {k} (paper Figs. 22-24)",
                      fig_dir / f"control_fig22_24_k{k}{suffix}.png")
-        _torque_figure([("PID, paper gains", p, "--"), ("ASMNN", a, "-")],
+        torque_figure([("PID, paper gains", p, "--"), ("ASMNN", a, "-")],
                        f"Drive torques, PID vs ASMNN, k = {k}", fig_dir / f"control_torques_k{k}{suffix}.png")
     lines += ["", "Targets of the project (issue 3), measured:", "",
               "| k | ASMNN ≤ ½ PID on every axis | ASMNN below CTC on ≥ 2 axes (CTC max X / Y / Z, mm) | "
@@ -437,9 +490,9 @@ def table5_section(out, runs: ControlRuns) -> str:
         tail_ok = "" if k != 5 else (" ✓" if np.all(tail < 0.1) else " ✗")
         lines.append(f"| {k} | {'✓' if half else '✗'} | {'✓' if below >= 2 else '✗'} ({below} of 3; {_axes3(mc)}) | "
                      f"{_axes3(tail, 4)}{tail_ok} |")
-    for k in LOADS:
-        lines += ["", _img(f"control_fig22_24_k{k}{suffix}.png", f"Figs. 22-24 k={k}"), "",
-                  _img(f"control_torques_k{k}{suffix}.png", f"torques k={k}")]
+    for k in runs.settings.loads:
+        lines += ["", image(f"control_fig22_24_k{k}{suffix}.png", f"Figs. 22-24 k={k}"), "",
+                  image(f"control_torques_k{k}{suffix}.png", f"torques k={k}")]
     lines += ["", "Read with care: our PID is the paper's numbers in one interpretation (SI, drive space, no "
               "feedforward); on this robot it is a weak controller (gravity alone leaves ≈ 0.1 rad at K_P = 100 "
               "N·m/rad), so the reductions above are far larger than the paper's 12-50 %: against this strawman "
@@ -463,7 +516,7 @@ def _fair_table5(runs: ControlRuns) -> list:
              "| k | ASMNN max X / Y / Z (mm) | vs pid (paper) | vs pid-ff | vs pid-tuned | vs ctc | paper's reduction |",
              "|---|---|---|---|---|---|---|"]
     pr = PAPER_TABLE5["reduction"]
-    for k in LOADS:
+    for k in runs.settings.loads:
         a = max_mm(runs.run("asmnn", k))
         cells = [_reduction(a, max_mm(runs.run(n, k))) for n in ("pid", "pid-ff", "pid-tuned", "ctc")]
         lines.append(f"| {k} | {_axes3(a)} | " + " | ".join(cells) + f" | {pr[0]} / {pr[1]} / {pr[2]} % |")
@@ -477,7 +530,7 @@ def _fair_table5(runs: ControlRuns) -> list:
               "", "| reading | k | max X / Y / Z (mm) | RMS t ≥ 1 s X / Y / Z (mm) | distance to the paper's PID |",
               "|---|---|---|---|---|"]
     readings = {}
-    for k in LOADS:
+    for k in runs.settings.loads:
         for name in TASK_PID:
             for space in ("drive", "task"):
                 r = runs.run(name, k) if space == "drive" else runs.run(name, k, gains=(("gain_space", "task"),))
@@ -496,25 +549,36 @@ def _fair_table5(runs: ControlRuns) -> list:
 
 
 def feedforward_section(out, runs: ControlRuns) -> str:
-    """tau_0 of Eq. 12 from the rigid and from the flexible nominal model: the torques and what they do."""
+    """tau_0 of Eq. 12 from the rigid and from the flexible nominal model: the torques and what they
+    do to tracking, torque and vibration for pid-ff, smc-bl and the ASMNN at every load.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the controllers it runs with the flexible tau_0:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> sorted({c["controller"] for c, _ in runs.groups()["feedforward-flexible"]})
+    ['asmnn', 'feedforward', 'pid-ff', 'smc-bl']
+    """
     fig_dir = out / "figures"
     t, rigid = runs.tau0("rigid")
     _, flex = runs.tau0("flexible")
     d = flex - rigid
     rms = np.sqrt(np.mean(rigid**2, axis=0))
-    fig, axes = subplots(2, 1, figsize=(7.5, 6), sharex=True)
-    for i in range(3):
-        axes[0].plot(t, rigid[:, i], "--", lw=0.9, label=f"τ0,{i + 1} rigid")
-        axes[0].plot(t, flex[:, i], "-", lw=0.9, label=f"τ0,{i + 1} flexible")
-        axes[1].plot(t, d[:, i], lw=0.9, label=f"drive {i + 1}")
-    axes[0].set_ylabel("τ0 (N·m)")
-    axes[1].set_ylabel("flexible − rigid (N·m)")
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, ncol=2)
-    axes[0].set_title("Feedforward τ0 (Eq. 12) on the paper circle: rigid and flexible nominal model")
-    axes[1].set_xlabel("time t (s)")
-    save_figure(fig, fig_dir / "control_feedforward_tau0.png")
+    feedforward_figure(t, rigid, flex, fig_dir / "control_feedforward_tau0.png")
     lines = ["## The feedforward of Eq. 12 from the rigid and from the flexible nominal model", "",
              "The paper's feedforward uses the rigid-flexible coupled model (M0, C0, K0, G0). `feedforward=\"rigid\"` "
              "(the default) is the rigid nominal model's inverse dynamics; `feedforward=\"flexible\"` is the drive "
@@ -523,12 +587,12 @@ def feedforward_section(out, runs: ControlRuns) -> str:
              "(`runs.flexible_tau0_samples`). The pretraining and tuning runs keep the rigid τ0.", "",
              f"Paper circle: max |τ0,flex − τ0,rigid| = {_axes3(np.abs(d).max(axis=0))} N·m (drives 1 / 2 / 3), "
              f"RMS {_axes3(np.sqrt(np.mean(d**2, axis=0)))} N·m, i.e. {_axes3(100 * np.sqrt(np.mean(d**2, axis=0)) / rms, 2)} % "
-             f"of the rigid τ0's RMS; for t ≥ {TAIL_FROM_S:g} s: max {_axes3(np.abs(d[t >= TAIL_FROM_S]).max(axis=0))} N·m "
+             f"of the rigid τ0's RMS; for t ≥ {TAIL_FROM_S:g} s: max {_axes3(_peak_abs(d[t >= TAIL_FROM_S]))} N·m "
              "(the difference is the links' vibration excited by the velocity jump, and their sag).", "",
-             _img("control_feedforward_tau0.png", "tau0 rigid and flexible"), "", _describe(runs), "",
+             image("control_feedforward_tau0.png", "tau0 rigid and flexible"), "", _describe(runs), "",
              "| k | controller | τ0 | max X / Y / Z (mm) | RMS t ≥ 1 s X / Y / Z (mm) | RMS τ (N·m) | vibration (µm) | "
              "vibration t ≥ 1 s (µm) |", "|---|---|---|---|---|---|---|---|"]
-    for k in LOADS:
+    for k in runs.settings.loads:
         for n in FEEDFORWARD_CONTROLLERS:
             for ff in ("rigid", "flexible"):
                 r = runs.run(n, k, feedforward=ff)
@@ -536,7 +600,7 @@ def feedforward_section(out, runs: ControlRuns) -> str:
                              f"{np.mean(r.summary()['rms_torque_Nm']):.2f} | {vibration_um(r):.2f} | "
                              f"{vibration_um(r, t0_s=TAIL_FROM_S):.2f} |")
     gain = []
-    for k in LOADS:
+    for k in runs.settings.loads:
         for n in FEEDFORWARD_CONTROLLERS:
             a, b = max_mm(runs.run(n, k)), max_mm(runs.run(n, k, feedforward="flexible"))
             gain.append(float(np.max(np.abs(b - a) / a)))
@@ -547,11 +611,34 @@ def feedforward_section(out, runs: ControlRuns) -> str:
 
 
 def disturbance_section(out, runs: ControlRuns) -> str:
-    """Disturbance rejection: a sinusoidal torque on every drive (Scenario.disturbance_Nm)."""
+    """Disturbance rejection: a sinusoidal torque on every drive (``Scenario.disturbance_Nm``), k = 0,
+    against the undisturbed runs.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the controllers it disturbs:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> [c["controller"] for c, _ in runs.groups()["disturbance"]]
+    ['pid-ff', 'ctc', 'asmnn']
+    """
     fig_dir = out / "figures"
     grid = runs.groups()["disturbance"]
     res = {c["controller"]: runs.results(spec) for c, spec in grid}
-    _axis_figure([(n, r, st) for (n, r), st in zip(res.items(), ("--", "-.", "-"))],
+    axis_figure([(n, r, st) for (n, r), st in zip(res.items(), ("--", "-.", "-"))],
                  f"Platform error under a {DISTURBANCE_NM:g} N·m, {DISTURBANCE_HZ:g} Hz drive disturbance, k = 0",
                  fig_dir / "control_disturbance.png")
     lines = ["## Disturbance rejection (beyond the paper)", "",
@@ -564,12 +651,35 @@ def disturbance_section(out, runs: ControlRuns) -> str:
         r = res[n]
         lines.append(f"| {n}{_status(r)} | {_axes3(max_mm(r))} | {_axes3(tail_rms_mm(r), 4)} | "
                      f"{_axes3(tail_rms_mm(runs.run(n, 0)), 4)} | {np.mean(r.summary()['rms_torque_Nm']):.2f} |")
-    lines += ["", _img("control_disturbance.png", "disturbance rejection"), ""]
+    lines += ["", image("control_disturbance.png", "disturbance rejection"), ""]
     return "\n".join(lines) + "\n"
 
 
 def comparison_section(out, runs: ControlRuns) -> str:
-    """Every controller x every load: accuracy, settling, torque, chattering, elastic energy."""
+    """Every controller x every load: accuracy, settling, torque, chattering, elastic energy, and the
+    ``pid-tuned`` selection per load.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the controllers it compares:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> runs.settings.controllers[:3]
+    ('pid', 'pid-ff', 'pid-tuned')
+    """
     fig_dir = out / "figures"
     lines = ["## Every controller under every load (beyond the paper)", "",
              "Paper circle, one revolution (π s). Chattering: total variation of the drive torque per second, "
@@ -580,8 +690,8 @@ def comparison_section(out, runs: ControlRuns) -> str:
              "| k | controller | meas. | max X / Y / Z (mm) | RMS X / Y / Z (mm) | RMS t ≥ 1 s X / Y / Z (mm) | "
              "settling (s) | RMS τ (N·m) | chattering (N·m/s) | strain energy mean / max (J) | vibration (µm) |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for k in LOADS:
-        for n in CONTROLLERS:
+    for k in runs.settings.loads:
+        for n in runs.settings.controllers:
             r = runs.run(n, k)
             s = r.summary()
             tv = float(np.mean(r.info.get("torque_variation_Nm_per_s", [np.nan])))
@@ -596,21 +706,44 @@ def comparison_section(out, runs: ControlRuns) -> str:
     lines += ["`pid-tuned`: the candidate K_P / K_I / K_D (N·m/rad, N·m/(rad·s), N·m·s/rad, all drives) with the lowest "
               "tuning cost (max error + 10 × RMS error for t ≥ 1 s, mm) on the jump-start tuning circle, per load:", "",
               "| k | " + " | ".join(candidate_label(c) for c in cands) + " | selected |", "|---|" + "---|" * (len(cands) + 1)]
-    for k in LOADS:
+    for k in runs.settings.loads:
         tun = runs.tuning(k)
         if tun is not None:
             lines.append(f"| {k} | " + " | ".join(_f(c, 2) for c in tun.costs) + f" | {candidate_label(tun.gains)} |")
-    for k in LOADS:
+    for k in runs.settings.loads:
         curves = [(n, runs.run(n, k), st) for n, st in (("pid-tuned", "--"), ("ctc", "-."), ("smc-bl", ":"), ("asmnn", "-"))]
-        _axis_figure(curves, f"Platform tracking error, tuned controllers, k = {k}", fig_dir / f"control_compare_k{k}.png")
-        lines += ["", _img(f"control_compare_k{k}.png", f"comparison k={k}")]
+        axis_figure(curves, f"Platform tracking error, tuned controllers, k = {k}", fig_dir / f"control_compare_k{k}.png")
+        lines += ["", image(f"control_compare_k{k}.png", f"comparison k={k}")]
     lines += ["", "Pure against boundary-layer sliding mode (SPEC §4): `smc` switches with s/‖s‖ at 1 kHz, `smc-bl` "
               "with s/max(‖s‖, φ); compare their chattering, strain energy and vibration columns.", ""]
     return "\n".join(lines) + "\n"
 
 
 def ablation_section(out, runs: ControlRuns) -> str:
-    """The ASMNN's parts removed one at a time."""
+    """The ASMNN's parts removed one at a time (``runs.settings.ablations``; ``asmnn-no-network`` is
+    ``smc-bl``, one run).
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the variants it reads:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> runs.settings.ablations
+    ('asmnn', 'asmnn-no-network', 'asmnn-no-pretrain')
+    """
     lines = ["## Ablation of the ASMNN (beyond the paper)", "",
              "`asmnn-no-network`: τ_d = 0 (the sliding mode controller with the ASMNN's gains; identical to `smc-bl`, "
              "the same run); `asmnn-no-pretrain`: zero initial weights, online adaptation only; `asmnn-no-sliding`: "
@@ -618,8 +751,8 @@ def ablation_section(out, runs: ControlRuns) -> str:
              "switching instead of the boundary layer.", "", _describe(runs), "",
              "| k | variant | max X / Y / Z (mm) | RMS t ≥ 1 s X / Y / Z (mm) | chattering (N·m/s) | max strain energy (J) |",
              "|---|---|---|---|---|---|"]
-    for k in LOADS:
-        for n in ABLATIONS:
+    for k in runs.settings.loads:
+        for n in runs.settings.ablations:
             r = runs.run(n, k)
             tv = float(np.mean(r.info.get("torque_variation_Nm_per_s", [np.nan])))
             lines.append(f"| {k} | {n}{_status(r)} | {_axes3(max_mm(r))} | {_axes3(tail_rms_mm(r), 4)} | {tv:.0f} | "
@@ -628,7 +761,30 @@ def ablation_section(out, runs: ControlRuns) -> str:
 
 
 def robustness_section(out, runs: ControlRuns) -> str:
-    """Sweep of the nominal model's mass error."""
+    """Sweep of the nominal model's mass error (``runs.settings.mass_errors``) at k = ROBUST_LOAD, for
+    ROBUST_CONTROLLERS.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the cases it reads:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> len(runs.groups()["robustness"]) == len(ROBUST_CONTROLLERS) * len(runs.settings.mass_errors)
+    True
+    """
     fig_dir = out / "figures"
     lines = ["## Robustness to the nominal mass error (beyond the paper)", "",
              f"Load k = {ROBUST_LOAD}; the nominal driving link, driven link and platform are (1 + e) times the true "
@@ -637,33 +793,51 @@ def robustness_section(out, runs: ControlRuns) -> str:
              Scenario(mass_error=0.3).describe(runs.config.with_load(ROBUST_LOAD)).replace("±30 %", "±e"), "",
              "| mass error e | " + " | ".join(f"{n}: max X / Y / Z (mm)" for n in ROBUST_CONTROLLERS) + " |",
              "|---|" + "---|" * len(ROBUST_CONTROLLERS)]
-    for e in MASS_ERRORS:
+    for e in runs.settings.mass_errors:
         lines.append(f"| {100 * e:.0f} % | " + " | ".join(_axes3(max_mm(runs.run(n, ROBUST_LOAD, e)))
                                                           for n in ROBUST_CONTROLLERS) + " |")
     lines += ["", "| mass error e | " + " | ".join(f"{n}: RMS t ≥ 1 s X / Y / Z (mm)" for n in ROBUST_CONTROLLERS) + " |",
               "|---|" + "---|" * len(ROBUST_CONTROLLERS)]
-    for e in MASS_ERRORS:
+    for e in runs.settings.mass_errors:
         lines.append(f"| {100 * e:.0f} % | " + " | ".join(_axes3(tail_rms_mm(runs.run(n, ROBUST_LOAD, e)), 4)
                                                           for n in ROBUST_CONTROLLERS) + " |")
-    fig, ax = subplots(figsize=(7, 4))
-    for n, st in zip(ROBUST_CONTROLLERS, ("s--", "^-.", "v:", "o-")):
-        ax.semilogy([100 * e for e in MASS_ERRORS], [float(np.linalg.norm(tail_rms_mm(runs.run(n, ROBUST_LOAD, e))))
-                                                     for e in MASS_ERRORS], st, label=n)
-    ax.set_xlabel("nominal mass error e (%)")
-    ax.set_ylabel("RMS error for t ≥ 1 s, norm of X, Y, Z (mm)")
-    ax.set_title(f"Robustness to the nominal mass error, k = {ROBUST_LOAD}")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    save_figure(fig, fig_dir / "control_robustness.png")
-    lines += ["", _img("control_robustness.png", "robustness"), "",
-              f"Wall time of the control runs so far: {runs.stats['wall_s']:.0f} s with {runs.workers} worker(s).", ""]
+    robustness_figure([(n, st, [float(np.linalg.norm(tail_rms_mm(runs.run(n, ROBUST_LOAD, e))))
+                                for e in runs.settings.mass_errors])
+                       for n, st in zip(ROBUST_CONTROLLERS, ("s--", "^-.", "v:", "o-"))],
+                      runs.settings.mass_errors, ROBUST_LOAD, fig_dir / "control_robustness.png")
+    lines += ["", image("control_robustness.png", "robustness"), "",
+              f"Wall time of the control runs so far: {runs.stats['wall_s']:.0f} s for {runs.stats['cases']} distinct cases with {runs.workers} worker(s).", ""]
     return "\n".join(lines) + "\n"
 
 
 def table5_printed_modulus_section(out, runs: ControlRuns) -> str:
-    """Table 5 again on the ``table2-as-printed`` robot (driven link E = 2.07e11 Pa)."""
-    printed = ControlRuns(out, "table2-as-printed", workers=runs.workers, progress=runs.progress)
-    printed.ensure()  # every group, in one pool (Table 5 reads cases of several; computing fewer is a to-do)
+    """Table 5 again on the ``table2-as-printed`` robot (driven link E = 2.07e11 Pa): only its
+    own cases (``TABLE5_CONTROLLERS`` x loads) are computed on that robot.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the cases of that robot:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> printed = ControlRuns(tempfile.mkdtemp(), "table2-as-printed", settings=FAST, groups=("table5",))
+    >>> len(printed.grid()) == len(TABLE5_CONTROLLERS) * len(FAST.loads)
+    True
+    """
+    printed = ControlRuns(out, "table2-as-printed", workers=runs.workers, progress=runs.progress,
+                          settings=runs.settings, groups=("table5",))
     return table5_section(out, printed)
 
 
@@ -684,13 +858,36 @@ SECTIONS = [
 
 
 def claims_section(out, runs: ControlRuns) -> str:
-    """Every claim of the paper beside our measured answer: reproduced / not reproduced / only in one reading."""
+    """Every claim of the paper beside our measured answer: reproduced / not reproduced / only in one
+    reading, from the cases of the sections above.
+
+    Parameters
+    ----------
+    out : Path
+        The report's directory; the figures go to ``out / "figures"``.
+    runs : ControlRuns
+        The report's closed-loop cases (computed on first use, as sweeps).
+
+    Returns
+    -------
+    str
+        The section's Markdown.
+
+    Examples
+    --------
+    Running the section needs its cases (minutes; ``flexrobot paper --only TITLE``, or ``--fast``); the heaviest load its payload claim is judged at:
+
+    >>> import tempfile
+    >>> runs = ControlRuns(tempfile.mkdtemp(), settings=FAST)
+    >>> max(runs.settings.loads), max(FULL.loads)
+    (0, 5)
+    """
     from .vibration import _vibration_per_axis_um
 
     rows = []
     # Eq. 12: the rigid-flexible coupled feedforward
     change = []
-    for k in LOADS:
+    for k in runs.settings.loads:
         for n in FEEDFORWARD_CONTROLLERS:
             a, b = max_mm(runs.run(n, k)), max_mm(runs.run(n, k, feedforward="flexible"))
             change.append(100.0 * float(np.max((a - b) / a)))
@@ -704,7 +901,7 @@ def claims_section(out, runs: ControlRuns) -> str:
     best = min(val, key=val.get)
     rows.append(("Table 3: n = 5 hidden units is best (fewest steps, smallest error)",
                  f"training residual falls with n; closed loop on the validation trajectory: n = {best} best "
-                 f"(RMS {_axes3([val[n] for n in HIDDEN_UNITS], 4)} mm for n = {', '.join(map(str, HIDDEN_UNITS))})",
+                 f"(RMS {_axes3([val[n] for n in runs.settings.hidden_units], 4)} mm for n = {', '.join(map(str, runs.settings.hidden_units))})",
                  "reproduced" if best == 5 else "not reproduced"))
     # Table 5 as printed and fair
     a0, p0, f0 = max_mm(runs.run("asmnn", 0)), max_mm(runs.run("pid", 0)), max_mm(runs.run("pid-ff", 0))
@@ -715,11 +912,11 @@ def claims_section(out, runs: ControlRuns) -> str:
                  "the reading closest to the paper's PID magnitudes)",
                  "reproduced only in this reading (with τ0)" if np.all(red_ff > 0) else
                  "reproduced only against the PID without τ0"))
-    tuned = [bool(np.all(max_mm(runs.run("asmnn", k)) < max_mm(runs.run("pid-tuned", k)))) for k in LOADS]
-    ctc = [int(np.sum(max_mm(runs.run("asmnn", k)) < max_mm(runs.run("ctc", k)))) for k in LOADS]
+    tuned = [bool(np.all(max_mm(runs.run("asmnn", k)) < max_mm(runs.run("pid-tuned", k)))) for k in runs.settings.loads]
+    ctc = [int(np.sum(max_mm(runs.run("asmnn", k)) < max_mm(runs.run("ctc", k)))) for k in runs.settings.loads]
     rows.append(("The ASMNN is better than conventional control (Section 5.3, conclusions)",
-                 f"below pid-tuned on every axis at k = {', '.join(str(k) for k, t in zip(LOADS, tuned) if t) or 'none'}; "
-                 f"below ctc on {', '.join(f'{c} of 3' for c in ctc)} axes at k = {', '.join(map(str, LOADS))}",
+                 f"below pid-tuned on every axis at k = {', '.join(str(k) for k, t in zip(runs.settings.loads, tuned) if t) or 'none'}; "
+                 f"below ctc on {', '.join(f'{c} of 3' for c in ctc)} axes at k = {', '.join(map(str, runs.settings.loads))}",
                  "reproduced" if all(tuned) and min(ctc) >= 2 else "reproduced only against some baselines"))
     # Figs. 11-13
     r = runs.run("asmnn", 0)
@@ -728,15 +925,16 @@ def claims_section(out, runs: ControlRuns) -> str:
                  f"ours converges by {conv:.3f} s (10 % of each axis' peak), on all three plants (convergence section)",
                  "reproduced" if conv <= 0.2 else "not reproduced"))
     # Figs. 14-16: train once, loads
-    tail5 = tail_rms_mm(runs.run("asmnn", 5))
-    tail5v = tail_rms_mm(runs.run("asmnn", 5, pretraining_load=None))
+    heavy = max(runs.settings.loads)
+    tail5 = tail_rms_mm(runs.run("asmnn", heavy))
+    tail5v = tail_rms_mm(runs.run("asmnn", heavy, pretraining_load=None))
     rows.append(("Figs. 14-16: one controller (one network) tracks under payloads k = 0, 3, 5; the vibration settles",
-                 f"network trained once on the unloaded robot: RMS for t ≥ 1 s at k = 5 {_axes3(tail5, 4)} mm "
+                 f"network trained once on the unloaded robot: RMS for t ≥ 1 s at k = {heavy} {_axes3(tail5, 4)} mm "
                  f"(pretrained per load: {_axes3(tail5v, 4)} mm)",
-                 "reproduced" if np.all(tail5 < 0.1) else "not reproduced at k = 5"))
+                 "reproduced" if np.all(tail5 < 0.1) else f"not reproduced at k = {heavy}"))
     # Figs. 17-19: vibration with and without control
     vib = {k: (float(np.linalg.norm(_vibration_per_axis_um(runs.run("prescribed", k)))),
-               float(np.linalg.norm(_vibration_per_axis_um(runs.run("asmnn", k))))) for k in LOADS}
+               float(np.linalg.norm(_vibration_per_axis_um(runs.run("asmnn", k))))) for k in runs.settings.loads}
     rows.append(("Figs. 17-19: the controller suppresses the links' elastic vibration",
                  "vibration for t ≥ 1 s (µm, norm of X / Y / Z), prescribed drives vs ASMNN: "
                  + "; ".join(f"k = {k}: {p:.1f} vs {a:.1f}" for k, (p, a) in vib.items()),

@@ -35,7 +35,7 @@ from ..control.registry import CONTROLLERS as REGISTRY
 from ..metrics import TAIL_FROM_S, max_mm, tail_rms_mm, vibration_um
 from ..plots import save_figure, subplots
 from ..sweep import cases, run_cases
-from .control_runs import LOADS, MASS_ERROR, ControlRuns
+from .control_runs import MASS_ERROR, ControlRuns, canonical
 
 #: The new controller, its ablations and the single blocks on the sliding law: the registry's rows of ASMNNPlus (all in
 #: the report's every-controller and ablation groups).
@@ -44,7 +44,6 @@ CONTROLLERS = tuple(n for n, row in REGISTRY.items() if row.cls is ASMNNPlus)
 REFERENCES = (("asmnn (pretrained at the load)", "asmnn", {"pretraining_load": None}), ("pid-ff", "pid-ff", {}))
 PICK_AND_PLACE = Path(__file__).resolve().parents[3] / "examples" / "trajectories" / "pick_and_place.csv"
 PICK_LOAD = 4.0
-PICK_T_END_S = 3.0
 
 #: The payload estimate is "settled" within 5 % of its final value or this (kg), whichever is larger.
 SETTLE_BAND_KG = 0.5
@@ -104,7 +103,7 @@ def pick_and_place_spec(runs: ControlRuns, controller: str = "asmnn-plus"):
     ('asmnn-plus', 4.0, 3.0)
     """
     return replace(runs.base, controller=controller, load=PICK_LOAD, trajectory=str(PICK_AND_PLACE),
-                   t_end_s=PICK_T_END_S)
+                   t_end_s=runs.settings.t_pick_and_place_s)
 
 
 def specs(runs: ControlRuns) -> list:
@@ -119,17 +118,17 @@ def specs(runs: ControlRuns) -> list:
     --------
     >>> import tempfile
     >>> all_specs = specs(ControlRuns(tempfile.mkdtemp(), progress=False))
-    >>> len(all_specs) == len(LOADS) * (len(CONTROLLERS) + len(REFERENCES)) + 1
+    >>> len(all_specs) == 3 * (len(CONTROLLERS) + len(REFERENCES)) + 1   # three loads
     True
     """
     out = []
-    for k in LOADS:
+    for k in runs.settings.loads:
         for name in CONTROLLERS:
             out += [spec for _, spec in cases(runs.base, controller=[name], load=[float(k)], mass_error=[MASS_ERROR])]
         for _, name, fields in REFERENCES:
             out += [spec for _, spec in cases(replace(runs.base, **fields), controller=[name], load=[float(k)],
                                               mass_error=[MASS_ERROR])]
-    return out + [pick_and_place_spec(runs)]
+    return [canonical(spec) for spec in out + [pick_and_place_spec(runs)]]
 
 
 def figures(res) -> dict:
@@ -161,9 +160,7 @@ def figures(res) -> dict:
 
 def _pick(runs: ControlRuns):
     """The pick-and-place run (computed into the report's sweep directory if it is not there yet)."""
-    spec = pick_and_place_spec(runs)
-    run_cases(runs.dir, [spec], workers=1, progress=False)
-    return runs.results(spec)
+    return runs.results(pick_and_place_spec(runs))
 
 
 def _v(x, d=3):
@@ -220,7 +217,7 @@ def targets_section(out, runs: ControlRuns) -> str:
              "noise). Residual vibration: the platform error and the tip deflections minus their 0.1 s moving "
              "average, RMS, t ≥ 1 s. Today's ASMNN: the ASMNN pretrained at the test load.", ""] + header
     rows = {}
-    for k in LOADS:
+    for k in runs.settings.loads:
         for label, name, fields in REFERENCES:
             rows[(label, k)] = figures(runs.run(name, k, **fields))
         for name in CONTROLLERS:
@@ -231,10 +228,10 @@ def targets_section(out, runs: ControlRuns) -> str:
     pick_res = _pick(runs)
     pick = figures(pick_res)
     lines.append(_row("asmnn-plus", PICK_LOAD, "pick-and-place", pick, _payload_kg(runs, PICK_LOAD)))
-    lines += ["", f"(Pick-and-place: `{PICK_AND_PLACE.name}`, {PICK_T_END_S:g} s, k = {PICK_LOAD:g}, a load no network "
+    lines += ["", f"(Pick-and-place: `{PICK_AND_PLACE.name}`, {runs.settings.t_pick_and_place_s:g} s, k = {PICK_LOAD:g}, a load no network "
               "was pretrained on; nothing was tuned on this file.)", "", "Targets:"]
     today, pid = REFERENCES[0][0], REFERENCES[1][0]
-    for k in LOADS:
+    for k in runs.settings.loads:
         plus, asmnn, pidr = rows[("asmnn-plus", k)], rows[(today, k)], rows[(pid, k)]
         ok = bool(np.all(plus["tail_rms_mm"] < TARGET_TAIL_RMS_MM))
         lines.append(f"* k = {k:g}: RMS t ≥ 1 s {_v(plus['tail_rms_mm'])} mm, target < {TARGET_TAIL_RMS_MM} on every "
@@ -254,7 +251,7 @@ def targets_section(out, runs: ControlRuns) -> str:
               "above 150 Hz (the links' higher modes), beyond the drives' reach for damping; without sensor noise "
               "it is 1.3 µm for the sliding loop with or without identification (7.1 and 16 µm with noise)."]
     fig, ax = subplots(1, 1, figsize=(8, 4))
-    for k in LOADS:
+    for k in runs.settings.loads:
         r = runs.run("asmnn-plus", k)
         if "payload_estimate_kg" in r.extra:
             line, = ax.plot(r.t_s, r.extra["payload_estimate_kg"], lw=1.0, label=f"paper circle, k = {k:g}")
@@ -308,7 +305,7 @@ def tip_section(out, runs: ControlRuns) -> str:
              ", ".join(label for label, *_ in WITH_WITHOUT) + ". Per-axis residual vibration: RMS over the chains "
              "of the deflection minus its 0.1 s moving average, t ≥ 1 s.", "",
              "| k | run | tip vibration X / Y / Z (µm) | largest tip deflection X / Y / Z (µm) |", "|---|---|---|---|"]
-    for k in LOADS:
+    for k in runs.settings.loads:
         results = [(label, runs.run(name, k, **fields), style) for label, name, fields, style in WITH_WITHOUT]
         fig, axes = subplots(3, 3, figsize=(11, 8), sharex=True)
         for label, r, style in results:
@@ -337,7 +334,7 @@ def tip_section(out, runs: ControlRuns) -> str:
         fig.suptitle(f"Tip elastic deflection per axis with and without the vibration control, k = {k:g}")
         save_figure(fig, out / "figures" / f"vibration_control_tip_xyz_k{k:g}.png")
     lines.append("")
-    for k in LOADS:
+    for k in runs.settings.loads:
         lines += [f"![tip deflection with and without, k = {k:g}](figures/vibration_control_tip_xyz_k{k:g}.png)", ""]
     return "\n".join(lines) + "\n"
 

@@ -30,6 +30,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numba import njit
 
 from .errors import FlexrobotError
 
@@ -160,6 +161,9 @@ class Sensors:
         tau_f = 1.0 / (2.0 * np.pi * model.velocity_filter_hz)
         self._smoothing = self.period_s / (self.period_s + tau_f)
         self._strain_smoothing = 1.0 - np.exp(-2.0 * np.pi * model.strain_filter_hz * self.period_s)
+        self._parameters = np.array([model.encoder_noise_rad, model.platform_noise_m, model.strain_noise,
+                                     self._smoothing, self.period_s, self._strain_smoothing,
+                                     2.0 * np.pi * model.fusion_hz])
         self.reset()
 
     def reset(self) -> None:
@@ -181,9 +185,8 @@ class Sensors:
         True
         """
         self._rng = np.random.default_rng(self.model.seed)
-        self._last = None
-        self._fusion = None
-        self._strain = None
+        self._noise, self._next = np.empty(0), 0
+        self._state = np.zeros(_STATE_SIZE)
 
     def read(self, true: Measurement) -> Measurement:
         """The measured sample of the true state ``true``, with the tracking error of the declared measurement.
@@ -207,36 +210,39 @@ class Sensors:
         >>> bool(np.allclose(meas.error_rad, reference.drive_jacobian(0.0) @ [0.0, 0.0, 1e-3]))
         True
         """
-        rng, sm = self._rng, self.model
-        theta = true.theta1_rad + sm.encoder_noise_rad * rng.standard_normal(3)
-        p = true.platform_m + sm.platform_noise_m * rng.standard_normal(3)
-        if self._last is None:  # first sample: the rates of the true state (at rest at the start)
-            theta_dot, p_dot = np.array(true.theta1_dot_rad_s, dtype=float), np.array(true.platform_dot_m_s, dtype=float)
-        else:
-            a = self._smoothing
-            theta_dot = (1 - a) * self._last[2] + a * (theta - self._last[0]) / self.period_s
-            p_dot = (1 - a) * self._last[3] + a * (p - self._last[1]) / self.period_s
-        self._last = (theta, p, theta_dot, p_dot)
-        if self.measurement == "encoders":
-            meas = Measurement(true.t_s, theta, theta_dot)
-        else:
-            meas = Measurement(true.t_s, theta, theta_dot, p, p_dot)
-        if true.strain is not None:
-            meas = replace(meas, **self._gauges(np.asarray(true.strain, dtype=float), rng))
-        return self.with_error(meas)
+        strain = None if true.strain is None else np.asarray(true.strain, dtype=float)
+        n_strain = 0 if strain is None else len(strain)
+        if n_strain > _MAX_GAUGES:
+            raise FlexrobotError(f"sensors: {n_strain} strain gauges, at most {_MAX_GAUGES}")
+        noise = self._draw(6 + n_strain)
+        ref = self._reference_at(true.t_s)
+        out = sensors_kernel(_MODES[self.measurement], float(true.t_s), _vector(true.theta1_rad),
+                             _vector(true.theta1_dot_rad_s), _vector(true.platform_m), _vector(true.platform_dot_m_s),
+                             _NO_STRAIN if strain is None else strain, noise, *ref, self._parameters, self._state)
+        has_platform = self.measurement != "encoders"
+        return Measurement(true.t_s, out[0:3], out[3:6], out[6:9] if has_platform else None,
+                           out[9:12] if has_platform else None, out[12:15], out[15:18],
+                           None if strain is None else out[18:18 + n_strain],
+                           None if strain is None else out[18 + n_strain:])
 
-    def _gauges(self, strain, rng) -> dict:
-        """The strain gauges: noise, the amplifier's low-pass, the rate through the encoders' rate filter."""
-        noisy = strain + self.model.strain_noise * rng.standard_normal(strain.shape)
-        if self._strain is None:  # at rest at the start: filters in their steady state
-            self._strain = (noisy, np.zeros_like(noisy))
-            return {"strain": noisy, "strain_rate_1_s": np.zeros_like(noisy)}
-        last, rate = self._strain
-        filtered = last + self._strain_smoothing * (noisy - last)
-        a = self._smoothing
-        rate = (1 - a) * rate + a * (filtered - last) / self.period_s
-        self._strain = (filtered, rate)
-        return {"strain": filtered, "strain_rate_1_s": rate}
+    def _draw(self, n: int) -> np.ndarray:
+        """The next ``n`` standard normal draws of the noise generator: drawn in blocks of
+        :data:`NOISE_BLOCK`, the same numbers in the same order as ``n`` draws at a time."""
+        if self._next + n > len(self._noise):
+            self._noise = np.concatenate((self._noise[self._next:], self._rng.standard_normal(max(n, NOISE_BLOCK))))
+            self._next = 0
+        draws = self._noise[self._next:self._next + n]
+        self._next += n
+        return draws
+
+    def _reference_at(self, t_s: float) -> tuple:
+        """theta_d, theta_dot_d, P_d, P_dot_d, J(P_d) at ``t_s``, as far as the measurement needs them (the
+        encoders' error reads neither the task reference nor the Jacobian)."""
+        theta_d, theta_dot_d = (_vector(x) for x in self.reference.joint(t_s)[:2])
+        if self.measurement == "encoders":
+            return theta_d, theta_dot_d, theta_d, theta_dot_d, _NO_JACOBIAN
+        p_d, p_dot_d = (_vector(x) for x in self.reference.task(t_s)[:2])
+        return theta_d, theta_dot_d, p_d, p_dot_d, np.asarray(self.reference.drive_jacobian(t_s), dtype=float)
 
     def with_error(self, meas: Measurement) -> Measurement:
         """``meas`` with its tracking error (e, e_dot) in drive coordinates (module docstring).
@@ -258,30 +264,114 @@ class Sensors:
         >>> meas.error_rad
         array([0., 0., 0.])
         """
-        t_s = meas.t_s
-        if self.measurement == "platform":
-            e, e_dot = self._platform_error(meas)
-            return replace(meas, error_rad=e, error_dot_rad_s=e_dot)
-        theta_d, theta_dot_d, _ = self.reference.joint(t_s)
-        e, e_dot = meas.theta1_rad - theta_d, meas.theta1_dot_rad_s - theta_dot_d
-        if self.measurement == "fused":
-            delta = self._platform_error(meas)[0] - e
-            if self._fusion is None:  # the filter starts in its steady state (the robot was at rest before t = 0)
-                self._fusion = (float(t_s), delta.copy())
-            t_prev, delta_f = self._fusion
-            w = 2.0 * np.pi * self.model.fusion_hz
-            delta_f = delta_f + (1.0 - np.exp(-w * max(float(t_s) - t_prev, 0.0))) * (delta - delta_f)
-            self._fusion = (float(t_s), delta_f)
-            e, e_dot = e + delta_f, e_dot + w * (delta - delta_f)
-        return replace(meas, error_rad=e, error_dot_rad_s=e_dot)
-
-    def _platform_error(self, meas: Measurement):
-        if meas.platform_m is None or meas.platform_dot_m_s is None:
+        if self.measurement != "encoders" and (meas.platform_m is None or meas.platform_dot_m_s is None):
             raise FlexrobotError(f"measurement '{self.measurement}' needs the platform position and velocity, "
                                  "and this measurement has none")
-        p_d, p_dot_d, _ = self.reference.task(meas.t_s)
-        jac = self.reference.drive_jacobian(meas.t_s)
-        return jac @ (meas.platform_m - p_d), jac @ (meas.platform_dot_m_s - p_dot_d)
+        no_platform = meas.platform_m is None
+        p = _vector(meas.theta1_rad if no_platform else meas.platform_m)
+        p_dot = _vector(meas.theta1_dot_rad_s if no_platform else meas.platform_dot_m_s)
+        out = error_kernel(_MODES[self.measurement], float(meas.t_s), _vector(meas.theta1_rad),
+                           _vector(meas.theta1_dot_rad_s), p, p_dot, *self._reference_at(meas.t_s),
+                           self._parameters, self._state)
+        return replace(meas, error_rad=out[:3], error_dot_rad_s=out[3:])
+
+
+#: Noise draws taken from the generator at once (:meth:`Sensors._draw`).
+NOISE_BLOCK = 4096
+
+_MODES = {name: i for i, name in enumerate(MEASUREMENTS)}  # the kernels' measurement codes
+_NO_STRAIN = np.zeros(0)
+_NO_JACOBIAN = np.zeros((3, 3))
+# the filters' state (Sensors._state): last noisy theta, P, their rates; the fusion filter's delta_f and its time;
+# the gauges' filtered strain (up to 12) and rate; whether the rate, fusion and gauge filters have started
+_THETA, _P, _THETA_DOT, _P_DOT, _DELTA_F, _T_FUSION = 0, 3, 6, 9, 12, 15
+_MAX_GAUGES = 12
+_STRAIN, _STRAIN_RATE = 16, 16 + _MAX_GAUGES
+_STARTED, _FUSION_STARTED, _GAUGES_STARTED = 16 + 2 * _MAX_GAUGES, 17 + 2 * _MAX_GAUGES, 18 + 2 * _MAX_GAUGES
+_STATE_SIZE = 19 + 2 * _MAX_GAUGES
+# Sensors._parameters: noise levels, the rate filter's smoothing, the period, the gauges' smoothing, the fusion's w
+_SIGMA_THETA, _SIGMA_P, _SIGMA_STRAIN, _SMOOTHING, _PERIOD, _STRAIN_SMOOTHING, _FUSION_W = range(7)
+
+
+def _vector(x) -> np.ndarray:
+    return np.asarray(x, dtype=float)
+
+
+@njit(cache=True)
+def error_kernel(mode, t_s, theta, theta_dot, p, p_dot, theta_d, theta_dot_d, p_d, p_dot_d, jac, parameters, state):
+    """The tracking error (e, e_dot) (6,) of measurement ``mode`` (index in :data:`MEASUREMENTS`) from the
+    measured drive angles, rates and platform centre, velocity; the fused measurement's filter advances in
+    ``state`` (the module docstring's formulas)."""
+    out = np.empty(6)
+    if mode == 1:  # platform: e = J (P - P_d), e_dot = J (P_dot - P_dot_d)
+        for i in range(3):
+            s, s_dot = 0.0, 0.0
+            for j in range(3):
+                s += jac[i, j] * (p[j] - p_d[j])
+                s_dot += jac[i, j] * (p_dot[j] - p_dot_d[j])
+            out[i], out[3 + i] = s, s_dot
+        return out
+    for i in range(3):
+        out[i], out[3 + i] = theta[i] - theta_d[i], theta_dot[i] - theta_dot_d[i]
+    if mode == 2:  # fused: the platform's error below fusion_hz
+        delta = np.empty(3)
+        for i in range(3):
+            s = 0.0
+            for j in range(3):
+                s += jac[i, j] * (p[j] - p_d[j])
+            delta[i] = s - out[i]
+        if state[_FUSION_STARTED] == 0.0:  # the filter starts in its steady state (at rest before t = 0)
+            state[_FUSION_STARTED], state[_T_FUSION] = 1.0, t_s
+            state[_DELTA_F:_DELTA_F + 3] = delta
+        w = parameters[_FUSION_W]
+        gain = 1.0 - np.exp(-w * max(t_s - state[_T_FUSION], 0.0))
+        state[_T_FUSION] = t_s
+        for i in range(3):
+            delta_f = state[_DELTA_F + i] + gain * (delta[i] - state[_DELTA_F + i])
+            state[_DELTA_F + i] = delta_f
+            out[i], out[3 + i] = out[i] + delta_f, out[3 + i] + w * (delta[i] - delta_f)
+    return out
+
+
+@njit(cache=True)
+def sensors_kernel(mode, t_s, theta_true, theta_dot_true, p_true, p_dot_true, strain_true, noise,
+                   theta_d, theta_dot_d, p_d, p_dot_d, jac, parameters, state):
+    """One read of the sensors (:meth:`Sensors.read`): noise, rates, gauges, tracking error; the filters advance
+    in ``state``. Returns theta, theta_dot, P, P_dot, e, e_dot (3 each), the gauges' strain and rate
+    (``len(strain_true)`` each), in this order. ``noise``: standard normal draws, 3 for theta, 3 for P, then
+    one per gauge."""
+    n_strain = len(strain_true)
+    out = np.empty(18 + 2 * n_strain)
+    a, period = parameters[_SMOOTHING], parameters[_PERIOD]
+    started = state[_STARTED] != 0.0
+    for i in range(3):
+        theta = theta_true[i] + parameters[_SIGMA_THETA] * noise[i]
+        p = p_true[i] + parameters[_SIGMA_P] * noise[3 + i]
+        if started:  # backward differences through the first-order rate filter
+            theta_dot = (1 - a) * state[_THETA_DOT + i] + a * (theta - state[_THETA + i]) / period
+            p_dot = (1 - a) * state[_P_DOT + i] + a * (p - state[_P + i]) / period
+        else:  # first sample: the rates of the true state (at rest at the start)
+            theta_dot, p_dot = theta_dot_true[i], p_dot_true[i]
+        state[_THETA + i], state[_P + i], state[_THETA_DOT + i], state[_P_DOT + i] = theta, p, theta_dot, p_dot
+        out[i], out[3 + i], out[6 + i], out[9 + i] = theta, theta_dot, p, p_dot
+    state[_STARTED] = 1.0
+    gauges_started = state[_GAUGES_STARTED] != 0.0
+    a_s = parameters[_STRAIN_SMOOTHING]
+    for i in range(n_strain):  # the gauges: noise, the amplifier's low-pass, the rate through the rate filter
+        noisy = strain_true[i] + parameters[_SIGMA_STRAIN] * noise[6 + i]
+        if gauges_started:
+            last = state[_STRAIN + i]
+            filtered = last + a_s * (noisy - last)
+            rate = (1 - a) * state[_STRAIN_RATE + i] + a * (filtered - last) / period
+        else:  # at rest at the start: filters in their steady state
+            filtered, rate = noisy, 0.0
+        state[_STRAIN + i], state[_STRAIN_RATE + i] = filtered, rate
+        out[18 + i], out[18 + n_strain + i] = filtered, rate
+    if n_strain:
+        state[_GAUGES_STARTED] = 1.0
+    out[12:18] = error_kernel(mode, t_s, out[0:3], out[3:6], out[6:9], out[9:12], theta_d, theta_dot_d, p_d, p_dot_d,
+                              jac, parameters, state)
+    return out
 
 
 #: Gauge position along the driven link (fraction of its length from the clamped end).

@@ -28,7 +28,6 @@ damping feedback.
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from ..errors import FlexrobotError, SimulationError
 from ..kinematics import Kinematics
@@ -153,6 +152,8 @@ class DeflectionCompensation:
         self.times_s = np.arange(n) * grid_s
         self.offsets_rad = np.array([self._solve(config.with_load(m / config.total_link_mass_kg), trajectory, inertia)
                                      for m in (0.0, self.reference_mass_kg)])
+        from scipy.interpolate import CubicSpline  # here: a slow import, needed by few runs
+
         self._splines = [CubicSpline(self.times_s, o, axis=0, bc_type="natural") for o in self.offsets_rad]
         self.t_end_s = float(self.times_s[-1])
 

@@ -16,8 +16,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import PPoly, make_interp_spline
-from scipy.linalg import solve_banded
 
 from ..errors import TrajectoryError
 from .base import Trajectory, _read
@@ -26,6 +24,8 @@ from .base import Trajectory, _read
 def _hermite_quintic(t, p, v, a) -> PPoly:
     """The piecewise quintic through (p, v, a) at the knots ``t``: C2 by construction (each piece is fixed by
     position, velocity and acceleration at both of its ends)."""
+    from scipy.interpolate import PPoly  # here: scipy.interpolate costs ~0.6 s to import, and few runs read a CSV
+
     h = np.diff(t)[:, None]
     dp, v0, v1, a0, a1 = p[1:] - p[:-1], h * v[:-1], h * v[1:], h * h * a[:-1], h * h * a[1:]
     c = np.stack((  # coefficients of s^5 ... s^0, s = (t - t_k) / h
@@ -41,6 +41,8 @@ def _c3_accelerations(t, p, v):
     """Knot accelerations of a run of knots given positions and velocities: zero at the run's ends, and at
     the interior knots those that make the jerk of :func:`_hermite_quintic` continuous (a diagonally
     dominant tridiagonal system: the third derivative at each end of a piece is linear in its data)."""
+    from scipy.linalg import solve_banded
+
     n = len(t)
     acc = np.zeros_like(p)
     if n < 3:
@@ -108,6 +110,8 @@ class WaypointTrajectory(Trajectory):
             raise TrajectoryError("waypoints: times must be strictly increasing")
         self.name = name
         if velocities_m_s is None:
+            from scipy.interpolate import make_interp_spline
+
             v, a = np.zeros_like(p), np.zeros_like(p)
             repeated = np.all(p[1:] == p[:-1], axis=1)
             stop = np.concatenate(([True], repeated)) | np.concatenate((repeated, [True]))

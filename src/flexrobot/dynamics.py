@@ -886,6 +886,7 @@ class RobotPlant:
         self._strain_rows = strain_output(self.model) if self.model.n_elastic else None
         self._tip_disp, self._axes = _tip_disp(self.model), _axes(self.chains)
         self._outputs = np.empty((1, len(ELASTIC_OUTPUTS)))
+        self._elastic_slices = self.model.elastic_slices()
         self.reset(p0)
 
     def reset(self, p0_m) -> None:
@@ -992,7 +993,7 @@ class RobotPlant:
                                self.model.rotation_slice.start, self._outputs)
         out = dict(zip(ELASTIC_OUTPUTS, self._outputs[0].tolist()))
         q, link = self.state.q, self.model.link
-        out["strain_energy_J"] = float(sum(link.strain_energy_J(q[s]) for s in self.model.elastic_slices()))
+        out["strain_energy_J"] = float(sum(link.strain_energy_J(q[s]) for s in self._elastic_slices))
         return out
 
     def snapshot(self) -> np.ndarray:

@@ -261,20 +261,22 @@ def _loop(plant, controller, sensors, trajectory, n, period, disturbance, envelo
     """The control periods k = 0 .. n-1: measure at k T, torque held over [k T, (k + 1) T]."""
     snapshot_every = max(1, int(round(STATES_EVERY_S / period)))
     controller_outputs = getattr(controller, "outputs", None)  # optional: a controller's own time series
+    tip_keys = [f"tip_deflection{i}_m" for i in (1, 2, 3)]
     for k in range(n):
         t = k * period
         true = plant.measure()
         tau = np.asarray(controller.torque(t, sensors.read(true)), dtype=float)
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             raise SimulationError(f"t = {t:.6g} s: the controller returned a non-finite torque {tau}")
+        p, p_d = true.platform_m, trajectory.position(true.t_s)
         log["t"].append(true.t_s)
         log["tau"].append(tau)
-        log["p"].append(true.platform_m)
-        log["pd"].append(trajectory.position(true.t_s))
+        log["p"].append(p)
+        log["pd"].append(p_d)
         out = plant.outputs()
         log["out"].append(out if controller_outputs is None else {**out, **controller_outputs()})
-        tips = [out[f"tip_deflection{i}_m"] for i in (1, 2, 3)] if "tip_deflection1_m" in out else None
-        envelope.check(t, tau, log["p"][-1], log["pd"][-1], tips, out.get("strain_energy_J"))
+        tips = [out[key] for key in tip_keys] if tip_keys[0] in out else None
+        envelope.check(t, tau, p, p_d, tips, out.get("strain_energy_J"))
         if k % snapshot_every == 0:
             q = plant.snapshot()
             if q is not None:

@@ -18,6 +18,7 @@ from numba import njit
 
 from .envelope import Envelope
 from .errors import SimulationError
+from .fem.geometric import geometric_energy
 from .chain import chains_from_config
 from .integrators import IntegratorState, kkt_matrix
 from .kinematics import Kinematics
@@ -673,6 +674,27 @@ ELASTIC_OUTPUTS = tuple([name for i in (1, 2, 3) for name in
 
 
 @njit(cache=True)
+def strain_energy_kernel(q, starts, n_elastic, stiffness, rows, parameters, geometric):
+    """The driven links' strain energy (J): per chain 1/2 eta^T K eta (+ the geometric part when ``geometric``),
+    eta = q[start:start + n_elastic], the sum of :meth:`FlexibleLinkModel.strain_energy_J` over the chains in one
+    call (the same terms, summed in the same order as q @ K @ q)."""
+    u = 0.0
+    for start in starts:
+        eta = q[start:start + n_elastic]
+        linear = 0.0
+        for k in range(n_elastic):
+            w = 0.0
+            for j in range(n_elastic):
+                w += eta[j] * stiffness[j, k]
+            linear += w * eta[k]
+        link = 0.5 * linear
+        if geometric:
+            link += geometric_energy(rows, parameters, np.ascontiguousarray(eta))
+        u += link
+    return u
+
+
+@njit(cache=True)
 def elastic_outputs_kernel(qs, tip_disp, n_chain, axes, rotation_start, out):
     """The columns of :data:`ELASTIC_OUTPUTS` (N, 15) for coordinates ``qs`` (N, n): per chain the norm and the
     global components of the driven link's tip deflection, then the platform's Cardan angles (see
@@ -886,7 +908,12 @@ class RobotPlant:
         self._strain_rows = strain_output(self.model) if self.model.n_elastic else None
         self._tip_disp, self._axes = _tip_disp(self.model), _axes(self.chains)
         self._outputs = np.empty((1, len(ELASTIC_OUTPUTS)))
-        self._elastic_slices = self.model.elastic_slices()
+        link = self.model.link
+        geo = link.geometric
+        self._strain_energy_terms = (
+            np.array([sl.start for sl in self.model.elastic_slices()], dtype=np.int64), link.n_coordinates,
+            np.ascontiguousarray(link.stiffness, dtype=float), np.zeros((1, 1)) if geo is None else geo.rows,
+            np.zeros(4) if geo is None else geo.parameters, geo is not None)
         self.reset(p0)
 
     def reset(self, p0_m) -> None:
@@ -992,8 +1019,7 @@ class RobotPlant:
         elastic_outputs_kernel(self.state.q[None], self._tip_disp, self.model.n_chain, self._axes,
                                self.model.rotation_slice.start, self._outputs)
         out = dict(zip(ELASTIC_OUTPUTS, self._outputs[0].tolist()))
-        q, link = self.state.q, self.model.link
-        out["strain_energy_J"] = float(sum(link.strain_energy_J(q[s]) for s in self._elastic_slices))
+        out["strain_energy_J"] = strain_energy_kernel(self.state.q, *self._strain_energy_terms)
         return out
 
     def snapshot(self) -> np.ndarray:

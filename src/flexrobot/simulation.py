@@ -11,6 +11,8 @@ controller of a run from its specification.
 from __future__ import annotations
 
 import time
+from itertools import chain
+from operator import itemgetter
 from typing import Callable, Protocol
 
 import numpy as np
@@ -238,8 +240,7 @@ def closed_loop(plant: Plant, controller, sensors: Sensors, trajectory, t_end_s:
                       info={**(info or {}), "controller": getattr(controller, "name", type(controller).__name__),
                             "measurement": controller.measurement, "control_rate_hz": float(controller.control_rate_hz),
                             "wall_s": time.perf_counter() - wall0, "status": status_text})
-        for key in (log["out"][0] if log["out"] else {}):
-            res.extra[key] = np.array([row[key] for row in log["out"]])
+        res.extra.update(_columns(log["out"]))
         described = plant.description()
         if log["snap"] and described is not None:
             res.states = {"t_s": np.array(log["snap_t"]), "q": np.array(log["snap"]), "rigid": described["rigid"]}
@@ -255,6 +256,16 @@ def closed_loop(plant: Plant, controller, sensors: Sensors, trajectory, t_end_s:
     finally:
         bar.close()
     return results("ok")
+
+
+def _columns(rows: list) -> dict:
+    """The per-period dicts of the outputs as one array per key (the keys of the first row), in one pass."""
+    if not rows:
+        return {}
+    keys = list(rows[0])
+    get = itemgetter(*keys) if len(keys) > 1 else (lambda row: (row[keys[0]],))
+    table = np.fromiter(chain.from_iterable(map(get, rows)), float, len(rows) * len(keys))
+    return dict(zip(keys, table.reshape(len(rows), len(keys)).T.copy()))
 
 
 def _loop(plant, controller, sensors, trajectory, n, period, disturbance, envelope, log, bar):

@@ -225,6 +225,13 @@ class Sensors:
                            None if strain is None else out[18:18 + n_strain],
                            None if strain is None else out[18 + n_strain:])
 
+    @property
+    def _fusion(self):
+        """The fused measurement's filter: (time of its last sample (s), delta_f (3,)), None before its first."""
+        if self._state[_FUSION_STARTED] == 0.0:
+            return None
+        return float(self._state[_T_FUSION]), self._state[_DELTA_F:_DELTA_F + 3].copy()
+
     def _draw(self, n: int) -> np.ndarray:
         """The next ``n`` standard normal draws of the noise generator: drawn in blocks of
         :data:`NOISE_BLOCK`, the same numbers in the same order as ``n`` draws at a time."""

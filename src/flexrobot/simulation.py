@@ -11,6 +11,8 @@ controller of a run from its specification.
 from __future__ import annotations
 
 import time
+from itertools import chain
+from operator import itemgetter
 from typing import Callable, Protocol
 
 import numpy as np
@@ -238,8 +240,7 @@ def closed_loop(plant: Plant, controller, sensors: Sensors, trajectory, t_end_s:
                       info={**(info or {}), "controller": getattr(controller, "name", type(controller).__name__),
                             "measurement": controller.measurement, "control_rate_hz": float(controller.control_rate_hz),
                             "wall_s": time.perf_counter() - wall0, "status": status_text})
-        for key in (log["out"][0] if log["out"] else {}):
-            res.extra[key] = np.array([row[key] for row in log["out"]])
+        res.extra.update(_columns(log["out"]))
         described = plant.description()
         if log["snap"] and described is not None:
             res.states = {"t_s": np.array(log["snap_t"]), "q": np.array(log["snap"]), "rigid": described["rigid"]}
@@ -257,24 +258,36 @@ def closed_loop(plant: Plant, controller, sensors: Sensors, trajectory, t_end_s:
     return results("ok")
 
 
+def _columns(rows: list) -> dict:
+    """The per-period dicts of the outputs as one array per key (the keys of the first row), in one pass."""
+    if not rows:
+        return {}
+    keys = list(rows[0])
+    get = itemgetter(*keys) if len(keys) > 1 else (lambda row: (row[keys[0]],))
+    table = np.fromiter(chain.from_iterable(map(get, rows)), float, len(rows) * len(keys))
+    return dict(zip(keys, table.reshape(len(rows), len(keys)).T.copy()))
+
+
 def _loop(plant, controller, sensors, trajectory, n, period, disturbance, envelope, log, bar):
     """The control periods k = 0 .. n-1: measure at k T, torque held over [k T, (k + 1) T]."""
     snapshot_every = max(1, int(round(STATES_EVERY_S / period)))
     controller_outputs = getattr(controller, "outputs", None)  # optional: a controller's own time series
+    tip_keys = [f"tip_deflection{i}_m" for i in (1, 2, 3)]
     for k in range(n):
         t = k * period
         true = plant.measure()
         tau = np.asarray(controller.torque(t, sensors.read(true)), dtype=float)
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             raise SimulationError(f"t = {t:.6g} s: the controller returned a non-finite torque {tau}")
+        p, p_d = true.platform_m, trajectory.position(true.t_s)
         log["t"].append(true.t_s)
         log["tau"].append(tau)
-        log["p"].append(true.platform_m)
-        log["pd"].append(trajectory.position(true.t_s))
+        log["p"].append(p)
+        log["pd"].append(p_d)
         out = plant.outputs()
         log["out"].append(out if controller_outputs is None else {**out, **controller_outputs()})
-        tips = [out[f"tip_deflection{i}_m"] for i in (1, 2, 3)] if "tip_deflection1_m" in out else None
-        envelope.check(t, tau, log["p"][-1], log["pd"][-1], tips, out.get("strain_energy_J"))
+        tips = [out[key] for key in tip_keys] if tip_keys[0] in out else None
+        envelope.check(t, tau, p, p_d, tips, out.get("strain_energy_J"))
         if k % snapshot_every == 0:
             q = plant.snapshot()
             if q is not None:

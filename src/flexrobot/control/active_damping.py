@@ -141,6 +141,14 @@ class SampledServoLoop:
         The control period T (s).
     velocity_filter_hz, strain_filter_hz : float
         The rate filter's and the gauges' amplifier's cut-offs (Hz), as :class:`flexrobot.sensors.SensorModel`.
+    rate_observer_hz : float, optional
+        With it, the servo's rate is the model-based observer's (:class:`~flexrobot.control.rate_observer.DriveRateObserver`,
+        this bandwidth) instead of the filtered difference: r_k is then the observer's rate and the state gains its
+        angle and model-error estimates (3 + 3); its model acceleration is ``drive_inertia``^-1 tau_k.
+    drive_inertia : array (3, 3), optional
+        The observer's model inertia M0 (kg m^2), needed with ``rate_observer_hz``.
+    rate_observer_order : {2, 3}
+        The observer with or without its model-error state (its d block is then held at 0).
 
     Examples
     --------
@@ -155,8 +163,11 @@ class SampledServoLoop:
     True
     """
 
-    def __init__(self, lin, link, kp_Nm_rad, kd_Nm_s_rad, period_s, velocity_filter_hz, strain_filter_hz):
+    def __init__(self, lin, link, kp_Nm_rad, kd_Nm_s_rad, period_s, velocity_filter_hz, strain_filter_hz,
+                 rate_observer_hz=None, drive_inertia=None, rate_observer_order: int = 3):
         from scipy.linalg import expm
+
+        from .rate_observer import observer_gain, transition
 
         n = lin.A.shape[0]
         nz = n // 2
@@ -172,15 +183,29 @@ class SampledServoLoop:
         c_strain[:, :nz] = strain_rows(lin, link)
         a = t / (t + 1.0 / (2.0 * np.pi * velocity_filter_hz))  # Sensors' rate filter
         b = 1.0 - np.exp(-2.0 * np.pi * strain_filter_hz * t)  # the amplifier
-        size = n + 18
+        observer = rate_observer_hz is not None
+        size = n + 18 + (6 if observer else 0)
         ix, ith, ir = slice(0, n), slice(n, n + 3), slice(n + 3, n + 6)
         i_f, irho = slice(n + 6, n + 12), slice(n + 12, n + 18)
+        i_obs = [slice(n + 18, n + 21), ir, slice(n + 21, n + 24)]  # the observer's angle, rate (in r), model error
+        if observer:
+            gain = observer_gain(rate_observer_hz, t, rate_observer_order)
+            correct = np.eye(3) - np.outer(gain, [1.0, 0.0, 0.0])
+            f_obs = correct @ transition(t)  # per drive: x_k+1 = F x_k + g a_k + L theta_k+1
+            if rate_observer_order == 2:
+                f_obs[:, 2] = f_obs[2, :] = 0.0  # no model-error state: d = 0
+            g_obs = correct @ np.array([0.5 * t * t, t, 0.0])
+            inv_inertia = np.linalg.inv(np.asarray(drive_inertia, dtype=float))
 
-        def propagate(rows_x):  # the other blocks of step k+1 from x_k+1's rows
+        def propagate(rows_x, rows_tau):  # the other blocks of step k+1 from x_k+1's rows and the held torque's
             p = np.zeros((size, rows_x.shape[1]))
             p[ix] = rows_x
             p[ith] = c_theta @ rows_x
-            p[ir] = a / t * p[ith]
+            if observer:
+                for j in range(3):
+                    p[i_obs[j]] = gain[j] * p[ith] + g_obs[j] * (inv_inertia @ rows_tau)
+            else:
+                p[ir] = a / t * p[ith]
             p[i_f] = b * c_strain @ rows_x
             p[irho] = a / t * p[i_f]
             return p
@@ -190,14 +215,19 @@ class SampledServoLoop:
         torque[:, ir] = -np.asarray(kd_Nm_s_rad) * np.eye(3)
         rows = bd @ torque
         rows[:, ix] += ad
-        p0 = propagate(rows)
-        p0[ir, ith] -= a / t * np.eye(3)
-        p0[ir, ir] += (1 - a) * np.eye(3)
+        p0 = propagate(rows, torque)
+        if observer:
+            for j in range(3):
+                for k in range(3):
+                    p0[i_obs[j], i_obs[k]] += f_obs[j, k] * np.eye(3)
+        else:
+            p0[ir, ith] -= a / t * np.eye(3)
+            p0[ir, ir] += (1 - a) * np.eye(3)
         p0[i_f, i_f] += (1 - b) * np.eye(6)
         p0[irho, i_f] -= a * b / t * np.eye(6)  # f_k+1 - f_k = b (eps_k+1 - f_k)
         p0[irho, irho] += (1 - a) * np.eye(6)
         self.p0 = p0
-        self.input_map = propagate(-bd)  # U (size, 3): P(K) = P0 + U K V
+        self.input_map = propagate(-bd, -np.eye(3))  # U (size, 3): P(K) = P0 + U K V
         self.output_rows = np.zeros((6, size))  # V: rho_k
         self.output_rows[:, irho] = np.eye(6)
 

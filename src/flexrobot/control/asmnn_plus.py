@@ -30,6 +30,7 @@ from .deflection import CompensatedReference
 from .payload_id import (DEFAULT_GAMMA_PREDICTION_1_S, DEFAULT_GAMMA_TRACKING, DEFAULT_MASS_RANGE_KG,
                          PayloadEstimator, ReferencePrediction)
 from .active_damping import StrainRateDamping
+from .rate_observer import DriveRateObserver
 
 #: The boundary layer of the switching term (rad/s), three times the ASMNN's: inside the layer k1 s / phi is a linear
 #: gain k1 / phi on s (60 1/s with the ASMNN's 0.05 rad/s, on top of k2 = 95 1/s) that feeds the encoders' rate
@@ -68,6 +69,12 @@ class ASMNNPlus(ASMNN):
         The estimator's gains and projection range (:class:`~flexrobot.control.payload_id.PayloadEstimator`).
     boundary_layer_rad_s : float or None
         The switching term's boundary layer (:data:`PLUS_BOUNDARY_LAYER_RAD_S`).
+    rate_observer_hz : float or None
+        Bandwidth of the model-based drive-rate estimate (:class:`~flexrobot.control.rate_observer.DriveRateObserver`,
+        Hz) that replaces the sensors' differenced encoder rate in the error rate and the network's inputs; None:
+        the sensors' rate.
+    rate_observer_order : {2, 3}
+        The observer with (3) or without (2) its model-error state.
     **asmnn_kwargs
         The ASMNN's parameters (gains, weights, network, measurement, rate).
 
@@ -104,8 +111,11 @@ class ASMNNPlus(ASMNN):
                  initial_from_sag: bool = True,
                  gamma_prediction_1_s: float = DEFAULT_GAMMA_PREDICTION_1_S,
                  gamma_tracking: float = DEFAULT_GAMMA_TRACKING, mass_range_kg=DEFAULT_MASS_RANGE_KG,
-                 boundary_layer_rad_s=PLUS_BOUNDARY_LAYER_RAD_S, **asmnn_kwargs):
+                 boundary_layer_rad_s=PLUS_BOUNDARY_LAYER_RAD_S, rate_observer_hz=None,
+                 rate_observer_order: int = 3, **asmnn_kwargs):
         super().__init__(reference, model, boundary_layer_rad_s=boundary_layer_rad_s, **asmnn_kwargs)
+        self.observer = None if rate_observer_hz is None else DriveRateObserver(
+            rate_observer_hz, 1.0 / self.control_rate_hz, int(rate_observer_order))
         self.regressor = regressor
         self.known_payload_kg = payload_kg
         self.initial_from_sag = bool(initial_from_sag)
@@ -172,10 +182,13 @@ class ASMNNPlus(ASMNN):
         []
         """
         super().reset()
+        if getattr(self, "observer", None) is not None:
+            self.observer.state = None
         if getattr(self, "estimator", None) is not None:
             self.estimator.reset()
         self._tau_held = None
         self._tau_d = np.zeros(3)
+        self._acceleration = None
         self.payload_log = []
 
     def compensation(self, t_s, dt_s, e, e_dot, s) -> np.ndarray:
@@ -306,6 +319,8 @@ class ASMNNPlus(ASMNN):
             tau_explained = None if self._tau_held is None else self._tau_held - self._tau_d_held
             self.estimator.update(t_s, measurement.theta1_rad, measurement.theta1_dot_rad_s, tau_explained,
                                   self.regressor(t_s), self.last_s)
+        if self.observer is not None:  # the sliding law and the network; the estimator keeps the sensors' rate
+            measurement = self.observed(measurement)  # (the observer's holds the model's own m_hat)
         tau = super().torque(t_s, measurement)
         m = self.payload_kg()
         if self.regressor is not None and m:
@@ -313,8 +328,77 @@ class ASMNNPlus(ASMNN):
         if self.damping is not None:
             tau = tau + self.damping.torque(measurement)
         self._tau_held, self._tau_d_held = tau.copy(), self._tau_d.copy()
+        if self.observer is not None:
+            self._acceleration = self.model_acceleration(t_s, tau, m)
         self.payload_log.append(m)
         return tau
+
+    def model_acceleration(self, t_s: float, tau, payload_kg: float) -> np.ndarray:
+        """The drive accelerations (3,), rad/s^2, that the model (nominal + m_hat, the network's tau_d) predicts
+        under the torque ``tau``: theta_d_ddot + M^-1 (tau - tau_0 - m_hat Y_d - tau_d), M = M0 + m_hat M_p, about
+        the reference (:class:`~flexrobot.control.payload_id.ReferencePrediction`'s linearisation).
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+        tau : ndarray (3,)
+            The torque held from ``t_s`` on (N m).
+        payload_kg : float
+            The payload the controller uses (kg).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> plus = ASMNNPlus(reference, RigidModel(default_config()))
+        >>> bool(np.allclose(plus.model_acceleration(0.5, plus.tau0(0.5), 0.0), reference.joint(0.5)[2]))   # tau_0
+        True
+        """
+        inertia = self.tau0.inertia(t_s)
+        residual = tau - self.tau0(t_s) - self._tau_d
+        if self.regressor is not None and payload_kg:
+            inertia = inertia + payload_kg * self.regressor.inertia(t_s)
+            residual = residual - payload_kg * self.regressor(t_s)
+        return self.reference.joint(t_s)[2] + np.linalg.solve(inertia, residual)
+
+    def observed(self, measurement):
+        """``measurement`` with the observer's drive rate in place of the sensors' (and in the error rate).
+
+        Parameters
+        ----------
+        measurement : Measurement
+            As the sensors read it.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> from flexrobot.sensors import Measurement
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> plus = ASMNNPlus(reference, RigidModel(default_config()), rate_observer_hz=50.0)
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> meas = Measurement(0.0, theta, theta_dot + 0.01, error_rad=np.zeros(3), error_dot_rad_s=np.full(3, 0.01))
+        >>> plus.observed(meas).error_dot_rad_s   # the first call starts the observer on the sensors' rate
+        array([0.01, 0.01, 0.01])
+        """
+        from dataclasses import replace
+
+        if self.observer.state is None or self._acceleration is None:
+            self.observer.reset(measurement.theta1_rad, measurement.theta1_dot_rad_s)
+            return measurement
+        omega = self.observer.update(measurement.theta1_rad, self._acceleration)
+        return replace(measurement, theta1_dot_rad_s=omega,
+                       error_dot_rad_s=measurement.error_dot_rad_s + omega - measurement.theta1_dot_rad_s)
 
     def outputs(self) -> dict:
         """What the controller adds to the time series at the last call: the payload estimate (kg).

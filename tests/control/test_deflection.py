@@ -54,3 +54,39 @@ def test_offsets_are_linear_in_the_payload():
     assert np.max(np.abs(interpolated - direct)) > 1e-8  # not exact: the equilibrium is not linear in the load
     assert np.max(np.abs(rate)) < 1e-9 and np.max(np.abs(acc)) < 1e-9
     assert np.max(np.abs(direct)) > 1e-4
+
+
+class _Offsets:
+    """A stand-in compensation: o(t) = a + b t^2 per drive, its rate and acceleration (rad, rad/s, rad/s^2)."""
+
+    reference_mass_kg = 54.0
+
+    def offset(self, t_s, mass_kg):
+        a, b = np.array([1e-3, -2e-3, 5e-4]), np.array([3e-3, 1e-3, -4e-3])
+        return a + b * t_s**2, 2 * b * t_s, 2 * b
+
+
+class _Still:
+    kinematics = trajectory = None
+
+    def joint(self, t_s):
+        return np.zeros(3), np.zeros(3), np.zeros(3)
+
+
+def test_ramped_offsets_start_at_zero_end_full_and_their_rates_are_the_derivatives():
+    from flexrobot.control.deflection import CompensatedReference
+
+    ramp = 0.5
+    ref = CompensatedReference(_Still(), _Offsets(), lambda: 10.0, ramp_s=ramp)
+    full = _Offsets().offset
+    assert np.allclose(ref.joint(0.0)[0], 0.0)
+    for t in (ramp, 0.8):
+        for got, want in zip(ref.joint(t), full(t, 10.0)):
+            np.testing.assert_allclose(got, want, rtol=1e-12)
+    h = 1e-6
+    for t in (0.05, 0.2, 0.37, 0.49):  # inside the ramp: central differences of the angle and of the rate
+        angle, rate, acc = ref.joint(t)
+        np.testing.assert_allclose(rate, (ref.joint(t + h)[0] - ref.joint(t - h)[0]) / (2 * h), rtol=1e-6, atol=1e-12)
+        np.testing.assert_allclose(acc, (ref.joint(t + h)[1] - ref.joint(t - h)[1]) / (2 * h), rtol=1e-5, atol=1e-9)
+    with pytest.raises(Exception, match="ramp"):
+        CompensatedReference(_Still(), _Offsets(), lambda: 10.0, ramp_s=-1.0)

@@ -41,6 +41,12 @@ from .rate_observer import DriveRateObserver
 #: (asmnn-plus, k = 3 / 5, tips and platform in um): phi = 0.05: 16.4 / 20.5 and 1.20 / 1.75; 0.15: 6.7 / 6.9 and
 #: 1.47 / 2.43; 0.5: 6.2 / 6.4 and 1.60 / 3.16 (docs/control.md).
 PLUS_BOUNDARY_LAYER_RAD_S = 0.15
+#: The compensation's offsets enter over this time from t = 0 (s): the robot starts at rest in its sag, and the
+#: offsets switched on at once ring the payload mode (0-10 Hz) into the start transient (asmnn-plus, max X / Z at
+#: k = 3: 0.188 / 0.397 mm at 0.10 / 0.08 s at once; 0.146 / 0.276 with 0.2 s, 0.143 / 0.241 with 0.3 s, 0.143 / 0.227
+#: with 0.5 s, the platform's initial sag at t = 0; with 1 s the offsets' lag reaches the RMS for t >= 1 s; measured,
+#: docs/control.md).
+PLUS_COMPENSATION_RAMP_S = 0.5
 
 
 class ASMNNPlus(ASMNN):
@@ -75,6 +81,9 @@ class ASMNNPlus(ASMNN):
         the sensors' rate.
     rate_observer_order : {2, 3}
         The observer with (3) or without (2) its model-error state.
+    compensation_ramp_s : float
+        The compensation's offsets enter over this time from t = 0
+        (:class:`~flexrobot.control.deflection.CompensatedReference`, :data:`PLUS_COMPENSATION_RAMP_S`; 0: at once).
     **asmnn_kwargs
         The ASMNN's parameters (gains, weights, network, measurement, rate).
 
@@ -112,7 +121,8 @@ class ASMNNPlus(ASMNN):
                  gamma_prediction_1_s: float = DEFAULT_GAMMA_PREDICTION_1_S,
                  gamma_tracking: float = DEFAULT_GAMMA_TRACKING, mass_range_kg=DEFAULT_MASS_RANGE_KG,
                  boundary_layer_rad_s=PLUS_BOUNDARY_LAYER_RAD_S, rate_observer_hz=None,
-                 rate_observer_order: int = 3, **asmnn_kwargs):
+                 rate_observer_order: int = 3, compensation_ramp_s: float = PLUS_COMPENSATION_RAMP_S,
+                 **asmnn_kwargs):
         super().__init__(reference, model, boundary_layer_rad_s=boundary_layer_rad_s, **asmnn_kwargs)
         self.observer = None if rate_observer_hz is None else DriveRateObserver(
             rate_observer_hz, 1.0 / self.control_rate_hz, int(rate_observer_order))
@@ -125,7 +135,7 @@ class ASMNNPlus(ASMNN):
                                               gamma_prediction_1_s, gamma_tracking, mass_range_kg=mass_range_kg)
         self.base_reference = reference
         if compensation is not None:
-            self.reference = CompensatedReference(reference, compensation, self.payload_kg)
+            self.reference = CompensatedReference(reference, compensation, self.payload_kg, compensation_ramp_s)
         self.damping = None if damping_gain is None else StrainRateDamping(damping_gain)
         self.reset()
 

@@ -227,6 +227,10 @@ class CompensatedReference:
         The offsets along its trajectory.
     payload : callable
         ``payload() -> float`` kg.
+    ramp_s : float
+        The offsets enter over this time from t = 0 through the smooth step w = 3u^2 - 2u^3, u = t / ramp_s (0: at
+        once): the robot starts at rest in its sag, and the offset switched on at t = 0 is a step of the drive
+        references that rings the payload mode (docs/control.md).
 
     Examples
     --------
@@ -242,11 +246,17 @@ class CompensatedReference:
     >>> compensated = CompensatedReference(reference, compensation, lambda: 10.8)   # a 10.8 kg payload
     >>> compensated.task(0.0)[0], compensated.kinematics is reference.kinematics   # the target is unchanged
     (array([ 0.1,  0. , -0.7]), True)
+    >>> ramped = CompensatedReference(reference, compensation, lambda: 10.8, ramp_s=0.1)
+    >>> bool(np.allclose(ramped.joint(0.0)[0], reference.joint(0.0)[0]))   # no offset at t = 0
+    True
     """
 
-    def __init__(self, reference, compensation: DeflectionCompensation, payload):
+    def __init__(self, reference, compensation: DeflectionCompensation, payload, ramp_s: float = 0.0):
         self.base, self.compensation, self.payload = reference, compensation, payload
         self.kinematics, self.trajectory = reference.kinematics, reference.trajectory
+        if not (np.isfinite(ramp_s) and ramp_s >= 0.0):
+            raise FlexrobotError(f"deflection compensation: ramp {ramp_s!r} s: must be finite and >= 0")
+        self.ramp_s = float(ramp_s)
 
     def joint(self, t_s: float):
         """Compensated drive angles, rates, accelerations (each (3,), rad, rad/s, rad/s^2).
@@ -273,6 +283,11 @@ class CompensatedReference:
         True
         """
         offset = self.compensation.offset(t_s, self.payload())
+        if self.ramp_s > 0.0 and t_s < self.ramp_s:
+            u = max(float(t_s), 0.0) / self.ramp_s  # w, dw/dt, d2w/dt2 of the smooth step
+            w = (3.0 * u**2 - 2.0 * u**3, (6.0 * u - 6.0 * u**2) / self.ramp_s, (6.0 - 12.0 * u) / self.ramp_s**2)
+            o, o_dot, o_ddot = offset
+            offset = (w[0] * o, w[1] * o + w[0] * o_dot, w[2] * o + 2.0 * w[1] * o_dot + w[0] * o_ddot)
         return tuple(b + o for b, o in zip(self.base.joint(t_s), offset))
 
     def task(self, t_s: float):

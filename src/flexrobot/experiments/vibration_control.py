@@ -213,7 +213,8 @@ def targets_section(out, runs: ControlRuns) -> str:
               "tip vib. (µm) | payload estimate (kg) |", "|---|---|---|---|---|---|---|---|"]
     lines = ["## Vibration suppression and payload identification (beyond the paper, issue 10)", "",
              "`asmnn-plus`: the ASMNN (network pretrained once, without payload) with the payload identified online "
-             "(composite adaptive law), the quasi-static deflection compensation of the drive references, the "
+             "(composite adaptive law), the quasi-static deflection compensation of the drive references (ramped in "
+             "over the first 0.5 s), the "
              "strain-rate damping of the links (root strain gauges, gain designed on the linearised robot under the "
              "sampled servo) and a boundary layer 3× the ASMNN's (docs/control.md). Paper circle, the report's "
              "scenario (payload unknown to the nominal model, ±10 % masses, friction, sensor noise, the gauges' "
@@ -252,7 +253,10 @@ def targets_section(out, runs: ControlRuns) -> str:
     lines += ["", "Where the residual vibration comes from (measured, docs/control.md): at t ≥ 1 s the tip vibration of "
               "the stiff loops is the sensors' noise fed through the feedback gains into the torque, most of its power "
               "above 150 Hz (the links' higher modes), beyond the drives' reach for damping; without sensor noise "
-              "it is 1.3 µm for the sliding loop with or without identification (7.1 and 16 µm with noise)."]
+              "it is 1.3 µm for the sliding loop with or without identification (7.1 and 16 µm with noise). A "
+              "model-based drive-rate observer in place of the differenced encoders (an option of asmnn-plus, "
+              "`rate_observer_hz`) cuts that noise but also the servo's collocated damping of the links' modes, "
+              "which lies in the same band: 8.9–3990 µm at k = 3 against 6.7 µm (docs/control.md)."]
     fig, ax = subplots(1, 1, figsize=(8, 4))
     for k in LOADS:
         r = runs.run("asmnn-plus", k)

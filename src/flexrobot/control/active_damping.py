@@ -142,8 +142,8 @@ class SampledServoLoop:
     velocity_filter_hz, strain_filter_hz : float
         The rate filter's and the gauges' amplifier's cut-offs (Hz), as :class:`flexrobot.sensors.SensorModel`.
     rate_observer_hz : float, optional
-        With it, the servo's rate is the model-based observer's (:class:`~flexrobot.control.rate_observer.DriveRateObserver`,
-        this bandwidth) instead of the filtered difference: r_k is then the observer's rate and the state gains its
+        With it, the servo's rate is the model-based observer's
+        (:class:`~flexrobot.control.rate_observer.DriveRateObserver`, this bandwidth) instead of the filtered difference: r_k is then the observer's rate and the state gains its
         angle and model-error estimates (3 + 3); its model acceleration is ``drive_inertia``^-1 tau_k.
     drive_inertia : array (3, 3), optional
         The observer's model inertia M0 (kg m^2), needed with ``rate_observer_hz``.

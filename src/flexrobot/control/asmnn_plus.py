@@ -411,7 +411,7 @@ class ASMNNPlus(ASMNN):
                        error_dot_rad_s=measurement.error_dot_rad_s + omega - measurement.theta1_dot_rad_s)
 
     def outputs(self) -> dict:
-        """What the controller adds to the time series at the last call: the payload estimate (kg).
+        """What the controller adds to the time series at the last call: the payload estimate (kg), if it identifies.
 
         Examples
         --------
@@ -434,4 +434,6 @@ class ASMNNPlus(ASMNN):
         >>> plus.outputs()
         {'payload_estimate_kg': 0.0}
         """
+        if self.estimator is None:  # a known payload (or none): nothing identified to report
+            return {}
         return {"payload_estimate_kg": self.payload_log[-1] if self.payload_log else float("nan")}

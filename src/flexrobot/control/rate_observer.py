@@ -69,6 +69,11 @@ def observer_gain(bandwidth_hz: float, period_s: float, order: int = 3) -> np.nd
 def transition(period_s: float) -> np.ndarray:
     """A (3, 3): one period of (theta, omega, d) with the acceleration d held.
 
+    Parameters
+    ----------
+    period_s : float
+        The control period T (s).
+
     Examples
     --------
     >>> transition(1e-3)[0]
@@ -110,7 +115,12 @@ class DriveRateObserver:
         self.state = None
 
     def reset(self, theta_rad, theta_dot_rad_s) -> None:
-        """Start at a measured angle and rate (rad, rad/s), no model error.
+        """Start at a measured angle and rate, no model error.
+
+        Parameters
+        ----------
+        theta_rad, theta_dot_rad_s : array_like (3,)
+            The drive angles (rad) and rates (rad/s).
 
         Examples
         --------

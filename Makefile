@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: test paper bench clean
+.PHONY: test paper bench mutation clean
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (set PYTHON=...)"; exit 2; }
@@ -18,6 +18,15 @@ test: $(STAMP)
 
 paper: $(STAMP)
 	$(BIN)/flexrobot paper --out results/paper
+
+# mutation testing of the physics and control core (slow, not in CI; docs/testing.md). Options:
+# make mutation MODULES="control/ctc.py integrators.py" MUTATION_ARGS="--sample 100"
+$(VENV)/.installed-mutation: $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[test,mutation]'
+	touch $@
+
+mutation: $(VENV)/.installed-mutation
+	$(BIN)/python tools/mutation.py $(MODULES) $(MUTATION_ARGS)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_dynamics.py

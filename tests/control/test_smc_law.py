@@ -14,6 +14,7 @@ import pytest
 
 from flexrobot.control.ctc import ComputedTorqueController
 from flexrobot.control.sliding_mode import SlidingModeController
+from flexrobot.errors import FlexrobotError
 
 RATE_HZ = 10000.0
 C_1_S, K2_1_S = 15.0, 40.0
@@ -105,3 +106,24 @@ def test_a_wrong_inertia_in_the_plant_breaks_the_rates(standin, name):
     t, e, e_dot = _run(standin, smc, np.zeros(3), S0, 0.1, plant_model=heavy)
     err = np.abs(e_dot + C_1_S * e - np.outer(np.exp(-K2_1_S * t), S0)).max()
     assert err > 10 * TOL * np.abs(S0).max()
+
+
+def test_inertia_option_evaluates_m0_where_it_says(standin):
+    """inertia="desired": M0(theta_d(t)) (with tau_0, in advance); "measured": M0 at the measured angles."""
+
+    class Varying(standin.Model):
+        def mass_matrix(self, theta1):
+            return self.M * (1.0 + 0.5 * np.sin(theta1[0]))
+
+    ref = standin.AnalyticReference()
+    theta = ref.joint(0.01)[0] + np.array([0.3, 0.0, 0.0])
+    for inertia, at in (("desired", ref.joint(0.01)[0]), ("measured", theta)):
+        smc = SlidingModeController(ref, Varying(), inertia=inertia)
+        np.testing.assert_allclose(smc.nominal_inertia(0.01, theta), Varying().mass_matrix(at), rtol=1e-12)
+
+
+@pytest.mark.parametrize("gains", [{"kp_1_s2": 0.0}, {"kd_1_s": 0.0}, {"kp_1_s2": [100.0, 0.0, 100.0]}])
+def test_computed_torque_refuses_a_zero_gain(standin, gains):
+    """Both kp and kd > 0 on every axis, or the error dynamics have a pole at 0."""
+    with pytest.raises(FlexrobotError, match="must be > 0"):
+        ComputedTorqueController(standin.AnalyticReference(), standin.Model(), **gains)

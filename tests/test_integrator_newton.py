@@ -113,3 +113,12 @@ def test_linear_motion_matches_the_exact_solution():
     assert err < 1e-3, err
     q2 = np.array([s.q for s in _integrate(system, h / 2, 2 * steps, 1.0)[1][::2]])
     assert np.abs(q2 - exact).max() / np.abs(exact).max() == pytest.approx(err / 4, rel=0.1)  # second order
+
+
+@pytest.mark.parametrize("skew,dense", [(0.0, False), (0.3, True)])
+def test_the_dense_fallback_is_taken_only_for_a_non_symmetric_matrix(skew, dense):
+    """The cost contract of the module's docstring: a symmetric positive definite H is factorised by its blocks
+    (Cholesky, Schur complement), only a non-symmetric one by the dense LU. A broken structured factor that
+    returns 'not positive definite' would still give the right motion through the fallback, only slower."""
+    integ, _, _ = _integrate(LinearSystem(mass_rate=0.4, skew=skew, forcing=2.0), 2e-3, 5, 0.6)
+    assert integ._fac.dense is dense

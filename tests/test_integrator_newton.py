@@ -28,8 +28,7 @@ def _block_diagonal(rng, scale, shift):
 
 
 class LinearSystem:
-    """Three coupled 3-coordinate blocks joined by two linear constraints (one touches blocks 0 and 1, the
-    other blocks 1 and 2). ``mass_rate``: the first coordinate's mass of each block varies as
+    """Three coupled 3-coordinate blocks joined by four linear constraints (each touches two or three blocks). ``mass_rate``: the first coordinate's mass of each block varies as
     1 + mass_rate sin(t) (the rest of each block is constant, as the robot's elastic coordinates); ``skew``:
     a gyroscopic (skew) part of the damping, which makes the iteration matrix non-symmetric."""
 
@@ -44,9 +43,11 @@ class LinearSystem:
             g[b * SIZE:(b + 1) * SIZE, b * SIZE:(b + 1) * SIZE] = skew * rng.normal(size=(SIZE, SIZE))
         self.c = c + (g - g.T)
         self.tangent_k, self.tangent_c = self.k, self.c
-        self.g = np.zeros((2, self.n))
+        self.g = np.zeros((4, self.n))
         self.g[0, [0, 4]] = 1.0, -0.5
         self.g[1, [3, 8]] = 0.7, 1.0
+        self.g[2, [1, 7]] = 0.4, 0.9
+        self.g[3, [2, 5, 6]] = 1.0, 0.3, -0.8
         self.mass_rate, self.forcing = mass_rate, forcing
 
     def mass(self, t):
@@ -70,7 +71,7 @@ def _initial(system):
     """A state on the constraints, at rest displaced along their null space, with its consistent acceleration."""
     basis = null_space(system.g)
     q0 = basis @ np.linspace(0.5, -0.3, basis.shape[1])
-    n, m = system.n, 2
+    n, m = system.n, system.g.shape[0]
     kkt = np.block([[system.mass(0.0), system.g.T], [system.g, np.zeros((m, m))]])
     sol = np.linalg.solve(kkt, np.concatenate((system.residual_parts(q0, np.zeros(n), 0.0)[1], np.zeros(m))))
     return IntegratorState(0.0, q0, np.zeros(n), sol[:n], sol[:n].copy(), sol[n:]), basis

@@ -69,7 +69,7 @@ def _environment() -> dict:
 
 def _test_command(tests: list[str]) -> str:
     return " ".join([sys.executable, "-m", "pytest", "-x", "-q", "--no-header", "-p", "no:xdist", "-p",
-                     "no:cacheprovider", "-o", "addopts=--import-mode=importlib", *tests])
+                     "no:cacheprovider", "-o", "addopts=--import-mode=importlib --doctest-modules", *tests])
 
 
 def _cosmic_ray(*args, env=None) -> None:
@@ -77,43 +77,54 @@ def _cosmic_ray(*args, env=None) -> None:
 
 
 def _session(module: str, tests: list[str], settings: dict, sample: int | None, fresh: bool, env: dict):
-    """Create (or resume) the module's session; returns its database and configuration paths."""
-    from cosmic_ray.work_db import WorkDB, use_db
+    """Create (or resume) the module's session; returns its database and configuration paths.
+
+    The mutants of the kept operators are put in a seeded random order; ``sample`` N runs the first N of that
+    order (the others are marked skipped until a larger N asks for them), None runs them all. Results already
+    obtained are kept.
+    """
+    from cosmic_ray.work_db import WorkDB, WorkResultStorage, use_db
     from cosmic_ray.work_item import WorkerOutcome, WorkResult
 
     key = _key(module)
     db_path, cfg_path, stamp = WORK / f"{key}.sqlite", WORK / f"{key}.toml", WORK / f"{key}.stamp"
     source = TREE / "src" / "flexrobot" / module
-    digest = hashlib.sha256(source.read_bytes() + repr((settings, sample)).encode()).hexdigest()
+    digest = hashlib.sha256(source.read_bytes() + repr(settings).encode()).hexdigest()
+    t0 = time.perf_counter()
+    baseline = subprocess.run(_test_command(tests).split(), cwd=TREE, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if baseline.returncode != 0:
+        sys.exit(f"mutation: the tests of {module} fail without a mutant:\n{baseline.stdout[-2000:]}")
+    timeout = max(settings["min_timeout_s"], settings["timeout_factor"] * wall)
+    cfg_path.write_text(
+        "[cosmic-ray]\n"
+        f'module-path = "src/flexrobot/{module}"\n'
+        f"timeout = {timeout:.1f}\n"
+        "excluded-modules = []\n"
+        f'test-command = "{_test_command(tests)}"\n'
+        '[cosmic-ray.distributor]\nname = "local"\n')
     if fresh or not db_path.exists() or not stamp.exists() or stamp.read_text() != digest:
         db_path.unlink(missing_ok=True)
-        t0 = time.perf_counter()
-        baseline = subprocess.run(_test_command(tests).split(), cwd=TREE, env=env, capture_output=True, text=True)
-        wall = time.perf_counter() - t0
-        if baseline.returncode != 0:
-            sys.exit(f"mutation: the tests of {module} fail without a mutant:\n{baseline.stdout[-2000:]}")
-        timeout = max(settings["min_timeout_s"], settings["timeout_factor"] * wall)
-        cfg_path.write_text(
-            "[cosmic-ray]\n"
-            f'module-path = "src/flexrobot/{module}"\n'
-            f"timeout = {timeout:.1f}\n"
-            "excluded-modules = []\n"
-            f'test-command = "{_test_command(tests)}"\n'
-            '[cosmic-ray.distributor]\nname = "local"\n')
         _cosmic_ray("init", str(cfg_path), str(db_path), env=env)
-        keep = re.compile("|".join(f"(?:{op})" for op in settings["operators"]))
-        with use_db(str(db_path), WorkDB.Mode.open) as db:
-            items = list(db.pending_work_items)
-            kept = [w for w in items if all(keep.match(m.operator_name) for m in w.mutations)]
-            if sample is not None and sample < len(kept):
-                kept = random.Random(settings["seed"]).sample(kept, sample)
-            chosen = {w.job_id for w in kept}
-            db.set_multiple_results([w.job_id for w in items if w.job_id not in chosen],
-                                    WorkResult(worker_outcome=WorkerOutcome.SKIPPED,
-                                               output="operator not kept or not in the sample"))
         stamp.write_text(digest)
-        print(f"mutation: {module}: {len(chosen)} mutants, {wall:.1f} s per test run, timeout {timeout:.0f} s",
-              flush=True)
+    keep = re.compile("|".join(f"(?:{op})" for op in settings["operators"]))
+    skipped = WorkResult(worker_outcome=WorkerOutcome.SKIPPED, output="operator not kept or not in the sample")
+    with use_db(str(db_path), WorkDB.Mode.open) as db:
+        items = sorted(db.work_items, key=lambda w: w.job_id)
+        kept = [w for w in items if all(keep.match(m.operator_name) for m in w.mutations)]
+        random.Random(settings["seed"]).shuffle(kept)
+        chosen = {w.job_id for w in (kept if sample is None else kept[:sample])}
+        results = dict(db.results)
+        with db._session_maker.begin() as session:  # un-skip the chosen ones, skip the others still pending
+            for job_id in chosen:
+                r = results.get(job_id)
+                if r is not None and r.worker_outcome == WorkerOutcome.SKIPPED:
+                    session.query(WorkResultStorage).filter(WorkResultStorage.job_id == job_id).delete()
+        db.set_multiple_results([w.job_id for w in items if w.job_id not in chosen and w.job_id not in results],
+                                skipped)
+        pending = sum(1 for j in chosen if j not in results or results[j].worker_outcome == WorkerOutcome.SKIPPED)
+    print(f"mutation: {module}: {len(chosen)} of {len(kept)} mutants chosen, {pending} to run, "
+          f"{wall:.1f} s per test run, timeout {timeout:.0f} s", flush=True)
     return db_path, cfg_path
 
 

@@ -95,17 +95,22 @@ def test_computed_torque_error_has_the_poles_of_kp_and_kd(standin):
     np.testing.assert_allclose(e, expected, atol=1.5e-3 * np.abs(expected).max())  # observed 0.03-0.1 %
 
 
-@pytest.mark.parametrize("name", ["smc", "ctc"])
-def test_a_wrong_inertia_in_the_plant_breaks_the_rates(standin, name):
-    """The checks above are sensitive: a plant with twice the nominal inertia misses them."""
+def test_a_wrong_inertia_in_the_plant_breaks_the_rates(standin):
+    """The checks above are sensitive: a plant with twice the nominal inertia misses them by far."""
     model = standin.Model(viscous_Nm_s_rad=0.0, gravity_depends_on_angle=False)
     heavy = standin.Model(inertia_kg_m2=2 * standin.BASE_INERTIA_KG_M2, coupling_kg_m2=0.16,
                           viscous_Nm_s_rad=0.0, gravity_depends_on_angle=False)
     smc = SlidingModeController(standin.AnalyticReference(), model, c_1_s=C_1_S, k1_rad_s2=0.0, k2_1_s=K2_1_S,
                                 control_rate_hz=RATE_HZ)
     t, e, e_dot = _run(standin, smc, np.zeros(3), S0, 0.1, plant_model=heavy)
-    err = np.abs(e_dot + C_1_S * e - np.outer(np.exp(-K2_1_S * t), S0)).max()
-    assert err > 10 * TOL * np.abs(S0).max()
+    assert np.abs(e_dot + C_1_S * e - np.outer(np.exp(-K2_1_S * t), S0)).max() > 10 * TOL * np.abs(S0).max()
+    ctc = ComputedTorqueController(standin.AnalyticReference(), model, kp_1_s2=100.0, kd_1_s=25.0,
+                                   control_rate_hz=RATE_HZ)
+    e_dot0 = np.array([0.2, 0.1, -0.3])
+    t, e, _ = _run(standin, ctc, E0, e_dot0, 0.5, plant_model=heavy)
+    b = -(e_dot0 + 5.0 * E0) / 15.0
+    expected = np.outer(np.exp(-5.0 * t), E0 - b) + np.outer(np.exp(-20.0 * t), b)
+    assert np.abs(e - expected).max() > 10 * 1.5e-3 * np.abs(expected).max()
 
 
 def test_inertia_option_evaluates_m0_where_it_says(standin):

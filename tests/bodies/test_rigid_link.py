@@ -1,5 +1,7 @@
 """The rigid rods' two point masses reproduce a uniform rod's mass, centre of mass and inertia (paper Eq. 5)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -15,3 +17,9 @@ def test_two_points_carry_the_rods_mass_moments(mass_kg, length_m):
     for k in range(4):
         assert np.sum(w * x**k) == pytest.approx(mass_kg * length_m**k / (k + 1), rel=1e-13)
     assert np.sum(w * (x - length_m / 2) ** 2) == pytest.approx(mass_kg * length_m**2 / 12, rel=1e-13)
+
+
+def test_the_rod_is_an_immutable_description():
+    rod = RodModel(1.8, 0.4)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        rod.mass_kg = 2.0

@@ -42,3 +42,11 @@ def test_gains_are_validated_per_axis():
                            (0.0, {"positive": True}, "> 0")):
         with pytest.raises(FlexrobotError, match=match):
             gain_scalar("k", bad, **kw)
+
+
+def test_elapsed_time_is_the_time_since_the_previous_call(reference):
+    """What the laws integrate with (PID's integral, ASMNN's adaptation): 0 at the first call, then t_k - t_k-1."""
+    ctrl = Controller(reference)
+    assert [ctrl._elapsed_s(t) for t in (0.1, 0.3, 0.35)] == pytest.approx([0.0, 0.2, 0.05], abs=1e-15)
+    ctrl.reset()
+    assert ctrl._elapsed_s(0.5) == 0.0

@@ -30,9 +30,10 @@ def _block_diagonal(rng, scale, shift):
 class LinearSystem:
     """Three coupled 3-coordinate blocks joined by four linear constraints (each touches two or three blocks). ``mass_rate``: the first coordinate's mass of each block varies as
     1 + mass_rate sin(t) (the rest of each block is constant, as the robot's elastic coordinates); ``skew``:
-    a gyroscopic (skew) part of the damping, which makes the iteration matrix non-symmetric."""
+    a gyroscopic (skew) part of the damping, which makes the iteration matrix non-symmetric;
+    ``constraint_scale``: the constraint rows multiplied by it (the same motion)."""
 
-    def __init__(self, mass_rate=0.0, skew=0.0, forcing=0.0, seed=3):
+    def __init__(self, mass_rate=0.0, skew=0.0, forcing=0.0, seed=3, constraint_scale=1.0):
         rng = np.random.default_rng(seed)
         self.n = BLOCKS * SIZE
         self.m0 = _block_diagonal(rng, 1.0, 1.0)
@@ -48,6 +49,7 @@ class LinearSystem:
         self.g[1, [3, 8]] = 0.7, 1.0
         self.g[2, [1, 7]] = 0.4, 0.9
         self.g[3, [2, 5, 6]] = 1.0, 0.3, -0.8
+        self.g *= constraint_scale  # the same constraints; scaled up, the dense LU must exchange rows
         self.mass_rate, self.forcing = mass_rate, forcing
 
     def mass(self, t):
@@ -87,10 +89,11 @@ def _integrate(system, h, steps, rho_inf):
     return integ, states, basis
 
 
-@pytest.mark.parametrize("mass_rate,skew", [(0.0, 0.0), (0.4, 0.0), (0.0, 0.3), (0.4, 0.3)])
+@pytest.mark.parametrize("mass_rate,skew,scale", [(0.0, 0.0, 1.0), (0.4, 0.0, 1.0), (0.0, 0.3, 1.0), (0.4, 0.3, 1.0),
+                                                  (0.4, 0.3, 100.0)])
 @pytest.mark.parametrize("rho_inf", [1.0, 0.6])
-def test_one_correction_solves_a_linear_step(mass_rate, skew, rho_inf):
-    system = LinearSystem(mass_rate=mass_rate, skew=skew, forcing=2.0)
+def test_one_correction_solves_a_linear_step(mass_rate, skew, scale, rho_inf):
+    system = LinearSystem(mass_rate=mass_rate, skew=skew, forcing=2.0, constraint_scale=scale)
     integ, states, _ = _integrate(system, 2e-3, 100, rho_inf)
     assert integ.iterations == 2 * 100
     assert integ.factorizations == 100

@@ -126,3 +126,20 @@ def test_the_dense_fallback_is_taken_only_for_a_non_symmetric_matrix(skew, dense
     returns 'not positive definite' would still give the right motion through the fallback, only slower."""
     integ, _, _ = _integrate(LinearSystem(mass_rate=0.4, skew=skew, forcing=2.0), 2e-3, 5, 0.6)
     assert integ._fac.dense is dense
+
+
+def test_a_state_that_becomes_nan_stops_the_step_naming_the_time():
+    """Forces that turn NaN (a diverging model) stop the step at once with a clear error, not after max_iter."""
+    from flexrobot.errors import SimulationError
+
+    class Broken(LinearSystem):
+        def residual_parts(self, q, v, t, inputs=None):
+            mass, force = super().residual_parts(q, v, t, inputs)
+            return mass, force * (np.nan if t > 5e-3 else 1.0)
+
+    system = Broken()
+    integ = GeneralizedAlpha(system, 2e-3, rho_inf=0.8, tol=1e-12, max_iter=8)
+    state, _ = _initial(system)
+    state = integ.step(integ.step(state))
+    with pytest.raises(SimulationError, match=r"t = 0\.006 s: the state became NaN/inf"):
+        integ.step(state)

@@ -6,8 +6,9 @@ differentiated by central differences). With 1 cm random elastic offsets the ela
 ~300 N: one tolerance scaled by the largest would leave the rigid-elastic coupling terms of the rigid rows
 (Coriolis 2 omega x v_rel, centrifugal, the inertia shape integrals) unchecked. Each block's residual is
 compared with the largest term of that block; the finite differences' own error, observed: rigid rows
-< 3.5e-5, elastic rows < 5e-9, platform < 1.2e-6 of their scales. A halved Coriolis term 2 omega x v_rel
-leaves 3e-2 in the rigid rows and 5e-7 in the elastic ones.
+< 1.5e-7, elastic rows < 3.3e-10, platform < 2.5e-9 of their scales. A halved Coriolis term 2 omega x v_rel
+leaves 3e-2 in the rigid rows and 5e-7 in the elastic ones; a wrong sign of the sections' transverse rotary
+inertia's gyroscopic term (~1e-5 kg m^2) leaves 7e-7 to 5e-6 in the rigid rows.
 """
 
 import numpy as np
@@ -18,7 +19,7 @@ from flexrobot.kinematics import Kinematics
 from flexrobot.system import RobotModel
 
 #: per block: relative tolerance (2 x the finite differences' error observed over the cases below)
-TOLERANCE = {"rigid": 7e-5, "elastic": 1e-8, "platform": 2.5e-6}
+TOLERANCE = {"rigid": 3e-7, "elastic": 7e-10, "platform": 5e-9}
 
 
 def _blocks(model):
@@ -32,7 +33,10 @@ def _blocks(model):
     return out
 
 
-def _lagrange_terms(model, q, v, acc, eps=1e-6, h=1e-5):
+def _lagrange_terms(model, q, v, acc, eps=1e-6, h=1e-5, eps_v=1.0):
+    """The terms of both sides. T is exactly quadratic in q_dot (1/2 q_dot^T M(q) q_dot), so its central
+    difference in q_dot is exact for any step: a unit step keeps the rounding error of dT/dq_dot at ~1e-16 T,
+    which the time difference (h = 1e-5 s) would otherwise amplify to ~1e-5 of the rigid rows."""
     n = model.n_coordinates
     eye = np.eye(n)
 
@@ -44,7 +48,7 @@ def _lagrange_terms(model, q, v, acc, eps=1e-6, h=1e-5):
         return e["gravity_J"] + e["strain_J"]
 
     def dt_dv(qq, vv):
-        return np.array([(kinetic(qq, vv + eps * e) - kinetic(qq, vv - eps * e)) / (2 * eps) for e in eye])
+        return np.array([(kinetic(qq, vv + eps_v * e) - kinetic(qq, vv - eps_v * e)) / (2 * eps_v) for e in eye])
 
     ddt = (dt_dv(q + h * v + 0.5 * h * h * acc, v + h * acc) - dt_dv(q - h * v + 0.5 * h * h * acc, v - h * acc)) / (2 * h)
     dt_dq = np.array([(kinetic(q + eps * e, v) - kinetic(q - eps * e, v)) / (2 * eps) for e in eye])

@@ -17,7 +17,9 @@ kept in ``.mutation/`` and resumed; a module whose source changed starts again. 
 random (seeded) sample of N mutants of each module; ``--retest-survivors`` runs the survivors again (after
 new tests were written); ``--report`` only prints the table of the sessions so far. The table (killed /
 total per module) goes to stdout and ``.mutation/report.md``, the survivors' diffs to
-``.mutation/survivors/<module>.txt``.
+``.mutation/survivors/<module>.txt``. Columns: mutants (of the kept operators), run (of them, so far),
+killed (a test failed or the run timed out), survived, incompetent (the mutant could not run), pending,
+score = killed / (killed + survived).
 """
 
 from __future__ import annotations
@@ -140,14 +142,15 @@ def _retest_survivors(db_path: Path) -> None:
                             .where(WorkResultStorage.test_outcome == TestOutcome.SURVIVED))
 
 
-def _tally(db_path: Path):
-    """(killed, survived, incompetent, survivors' diffs) of a session."""
+def _tally(db_path: Path, keep):
+    """(killed, survived, incompetent, pending, mutants of the kept operators, survivors' diffs) of a session."""
     from cosmic_ray.work_db import WorkDB, use_db
     from cosmic_ray.work_item import TestOutcome, WorkerOutcome
 
     killed, survived, incompetent, pending, diffs = 0, 0, 0, 0, []
     with use_db(str(db_path), WorkDB.Mode.open) as db:
         items = {w.job_id: w for w in db.work_items}
+        kept = sum(1 for w in items.values() if all(keep.match(m.operator_name) for m in w.mutations))
         results = dict(db.results)
         for job_id, w in items.items():
             r = results.get(job_id)
@@ -163,19 +166,21 @@ def _tally(db_path: Path):
                 killed += 1
             else:
                 incompetent += 1
-    return killed, survived, incompetent, pending, diffs
+    return killed, survived, incompetent, pending, kept, diffs
 
 
-def _report(modules: list[str]) -> str:
-    lines = ["| module | killed | survived | incompetent | pending | score |", "|---|---|---|---|---|---|"]
+def _report(modules: list[str], settings: dict) -> str:
+    keep = re.compile("|".join(f"(?:{op})" for op in settings["operators"]))
+    lines = ["| module | mutants | run | killed | survived | incompetent | pending | score |",
+             "|---|---|---|---|---|---|---|---|"]
     (WORK / "survivors").mkdir(parents=True, exist_ok=True)
     for module in modules:
         db_path = WORK / f"{_key(module)}.sqlite"
         if not db_path.exists():
             continue
-        k, s, inc, pend, diffs = _tally(db_path)
+        k, s, inc, pend, kept, diffs = _tally(db_path, keep)
         score = f"{100.0 * k / (k + s):.1f} %" if k + s else "-"
-        lines.append(f"| {module} | {k} | {s} | {inc} | {pend} | {score} |")
+        lines.append(f"| {module} | {kept} | {k + s + inc} | {k} | {s} | {inc} | {pend} | {score} |")
         (WORK / "survivors" / f"{_key(module)}.txt").write_text("\n".join(diffs))
     text = "\n".join(lines) + "\n"
     (WORK / "report.md").write_text(text)
@@ -204,8 +209,8 @@ def main(argv=None) -> int:
             if args.retest_survivors:
                 _retest_survivors(db_path)
             _cosmic_ray("exec", str(cfg_path), str(db_path), env=env)
-            print(_report([module]).splitlines()[-1], flush=True)
-    print(_report(list(listed)), end="")
+            print(_report([module], config["settings"]).splitlines()[-1], flush=True)
+    print(_report(list(listed), config["settings"]), end="")
     return 0
 
 

@@ -67,3 +67,10 @@ def test_stable_and_little_damped_at_low_frequency(rho_inf):
     radii = np.array([spectral_radius(rho_inf, wh) for wh in (0.01, 0.1, 1.0, 3.0, 10.0, 100.0)])
     assert np.all(radii <= 1.0 + 1e-9), radii
     assert radii[0] > 1.0 - 1e-6  # the resolved band is (nearly) undamped: dissipation O((omega h)^3)
+
+
+def test_the_parameters_are_an_immutable_description():
+    import dataclasses
+
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        GeneralizedAlphaParameters(0.5).rho_inf = 0.8

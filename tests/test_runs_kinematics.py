@@ -64,3 +64,9 @@ def test_the_shared_kinematics_changes_no_number():
     theta, theta_dot, theta_ddot = (x[:, 0] for x in run.kinematics.joint_trajectory(*run.trajectory.state(0.3)))
     np.testing.assert_array_equal(run.nominal.torques(theta, theta_dot, theta_ddot),
                                   nominal.torques(theta, theta_dot, theta_ddot))
+
+
+def test_the_payload_identification_shares_the_run_s_kinematics(built):
+    """smc-id's payload regressor (two rigid models, loaded and not) uses the run's Kinematics."""
+    run = Run(RunSpec(controller="smc-id", t_end_s=0.002))
+    assert len(built) == 1 and run.kinematics is built[0]

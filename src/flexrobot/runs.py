@@ -704,7 +704,7 @@ def vibration_blocks(run: "Run", needs, memory=None) -> dict:
     nominal = run.scenario.nominal_config(run.config)
     out = {}
     if "payload" in needs:
-        out["regressor"] = Tau0Table(run.reference, PayloadRegressor(nominal))
+        out["regressor"] = Tau0Table(run.reference, PayloadRegressor(nominal, run.kinematics))
     if "deflection" in needs:
         out["compensation"] = _cached(memory, deflection_compensation)(nominal, run.reference.trajectory, run.spec.t_end_s)
     if "damping" in needs:

@@ -150,18 +150,18 @@ class DeflectionCompensation:
         self.reference_mass_kg = float(reference_mass_kg)
         n = max(int(np.ceil(t_end_s / grid_s)), 3) + 1
         self.times_s = np.arange(n) * grid_s
-        self.offsets_rad = np.array([self._solve(config.with_load(m / config.total_link_mass_kg), trajectory, inertia)
-                                     for m in (0.0, self.reference_mass_kg)])
+        kin = Kinematics(config)  # one geometry for both masses
+        self.offsets_rad = np.array([self._solve(config.with_load(m / config.total_link_mass_kg), kin, trajectory,
+                                                 inertia) for m in (0.0, self.reference_mass_kg)])
         from scipy.interpolate import CubicSpline  # here: a slow import, needed by few runs
 
         self._splines = [CubicSpline(self.times_s, o, axis=0, bc_type="natural") for o in self.offsets_rad]
         self.t_end_s = float(self.times_s[-1])
 
-    def _solve(self, config, trajectory, inertia):
+    def _solve(self, config, kin, trajectory, inertia):
         model = RobotModel.from_config(config)
         if model.n_elastic == 0:
             raise FlexrobotError("deflection compensation needs flexible driven links (fem.elements >= 1)")
-        kin = Kinematics(config)
         out, q = [], None
         for t in self.times_s:
             p, p_dot, p_ddot = (np.asarray(x, float) for x in trajectory.state(t))

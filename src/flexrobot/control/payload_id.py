@@ -57,6 +57,8 @@ class PayloadRegressor:
     config : RobotConfig
         The nominal robot (its own payload is ignored): Y is the difference of the rigid model's torques with a
         1 kg payload and without, exact because the dynamics are linear in the payload mass.
+    kinematics : Kinematics, optional
+        The rigid mechanism's kinematics of ``config``'s geometry (a run passes its own); default: built here.
 
     Examples
     --------
@@ -68,12 +70,14 @@ class PayloadRegressor:
     array([-2.021, -1.295, -1.295])
     """
 
-    def __init__(self, config):
+    def __init__(self, config, kinematics=None):
         from ..inverse_dynamics import RigidModel
+        from ..kinematics import Kinematics
 
         unit = 1.0 / config.total_link_mass_kg
-        self.unloaded = RigidModel(config.with_load(0.0))
-        self.unit = RigidModel(config.with_load(unit))
+        kinematics = Kinematics(config) if kinematics is None else kinematics  # the payload changes no geometry
+        self.unloaded = RigidModel(config.with_load(0.0), kinematics)
+        self.unit = RigidModel(config.with_load(unit), kinematics)
 
     def torques(self, theta1, theta1_dot, theta1_ddot) -> np.ndarray:
         """Y (3,), N m/kg.

@@ -16,10 +16,10 @@ $(STAMP): pyproject.toml
 test: $(STAMP)
 	$(BIN)/python -m pytest
 
-# line coverage of the package (the whole suite, in parallel), then the same without experiments/ (>= 90 %)
+# line coverage of the package (the whole suite, in parallel; >= 90 %), then the same without experiments/
 coverage: $(STAMP)
-	$(BIN)/python -m pytest -q --cov=flexrobot --cov-report=term
-	$(BIN)/python -m coverage report --omit='*/experiments/*' --skip-covered --fail-under=90
+	$(BIN)/python -m pytest -q --cov=flexrobot --cov-report=term --cov-fail-under=90
+	$(BIN)/python -m coverage report --omit='*/experiments/*' --skip-covered
 
 paper: $(STAMP)
 	$(BIN)/flexrobot paper --out results/paper

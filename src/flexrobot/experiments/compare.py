@@ -10,7 +10,7 @@ elements by default, and :func:`mesh_study` shows the gap closing with the mesh 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from ..config import default_config
 from ..dynamics import PrescribedDriveRun
 from ..plots import save_figure, subplots
 from ..trajectories import paper_circle, smooth_circle
+from .model import parallel_runs
 
 #: (torque difference / RMS: RMS of it for rigid, max for flexible; elastic deviation difference / peak).
 #: The paper circle starts with a velocity jump that sets the robot ringing for seconds (1 % damping): a
@@ -184,18 +185,40 @@ def static_sag_convergence(load: float = 3.0, meshes=(2, 4, 8)):
     >>> [(n, bool(ours[2] < 0), bool(exu[2] < 0)) for n, ours, exu in static_sag_convergence(3.0, meshes=(1,))]
     [(1, True, True)]
     """
+    return [_static_sag(load, n) for n in meshes]
+
+
+def _static_sag(load: float, elements: int):
+    """One row of :func:`static_sag_convergence`: (elements, our sag, Exudyn's sag) (mm)."""
     from ..engines.exudyn_engine import simulate_prescribed
 
-    rows = []
-    for n in meshes:
-        cfg = default_config().with_load(load).with_fem(elements=n, modes=0)
-        run = PrescribedDriveRun(cfg, smooth_circle(), 0.002)
-        s = run.initial_state()
-        p0 = smooth_circle().position(0.0)
-        ours = (s.q[run.model.platform_slice] - p0) * 1e3
-        exu = simulate_prescribed(cfg, smooth_circle(), 0.002, elements=n)
-        rows.append((n, ours, (np.asarray(exu.info["static_platform_m"]) - p0) * 1e3))
-    return rows
+    cfg = default_config().with_load(load).with_fem(elements=elements, modes=0)
+    run = PrescribedDriveRun(cfg, smooth_circle(), 0.002)
+    s = run.initial_state()
+    p0 = smooth_circle().position(0.0)
+    ours = (s.q[run.model.platform_slice] - p0) * 1e3
+    exu = simulate_prescribed(cfg, smooth_circle(), 0.002, elements=elements)
+    return elements, ours, (np.asarray(exu.info["static_platform_m"]) - p0) * 1e3
+
+
+@dataclass
+class _Traces:
+    """What the section reads of a run: time (s), drive torques (N m), platform deviation (mm)."""
+
+    t_s: np.ndarray
+    tau_Nm: np.ndarray
+    deviation_mm: np.ndarray
+
+
+def _light(res) -> _Traces:
+    return _Traces(res.t_s, res.tau_Nm, res.deviation_mm)
+
+
+def _compare_job(load: float, t_end_s: float, rigid: bool, elements: int, stiffening: bool, paper: bool):
+    """One :func:`compare_case` of the section, its runs cut to :class:`_Traces` (cheap to send back)."""
+    cfg = default_config().with_load(load).with_fem(geometric_stiffening=stiffening)
+    c = compare_case(cfg, t_end_s, rigid, elements=elements, trajectory=paper_circle() if paper else None)
+    return replace(c, ours=_light(c.ours), exudyn=_light(c.exudyn))
 
 
 def mesh_study(load: float = 3.0, t_end_s: float = 3.5, meshes=(4, 8, 16)):
@@ -218,6 +241,15 @@ def mesh_study(load: float = 3.0, t_end_s: float = 3.5, meshes=(4, 8, 16)):
     return [(n, compare_case(default_config().with_load(load), t_end_s, False, elements=n)) for n in meshes]
 
 
+def _cost(call) -> float:
+    """A rough relative cost of one call of the section (for the pool's order, not a measurement)."""
+    func, args = call
+    if func is _static_sag:
+        return args[1]
+    load, t_end_s, rigid, elements, stiffening, paper = args
+    return t_end_s * (1.0 if rigid else 10.0 * elements)
+
+
 def _row(c: Comparison, stiffening: str) -> str:
     kind = "rigid" if c.rigid else "flexible"
     return (f"| {c.load:g} | {kind} | {stiffening} | "
@@ -228,7 +260,8 @@ def _row(c: Comparison, stiffening: str) -> str:
 
 
 def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: bool = True,
-                       mesh_load: float | None = 3.0, meshes=(4, 8, 16), sag_meshes=(2, 4, 8, 16)) -> str:
+                       mesh_load: float | None = 3.0, meshes=(4, 8, 16), sag_meshes=(2, 4, 8, 16),
+                       workers: int | None = None) -> str:
     """Report section: our model against Exudyn (issues 4 and 9), with and without geometric stiffening.
 
     Parameters
@@ -247,11 +280,15 @@ def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: b
         Beam elements per driven link of the mesh study (both engines).
     sag_meshes : sequence of int
         Beam elements per driven link of the static sag's mesh convergence (both engines).
+    workers : int, optional
+        Worker processes of the runs, every case of every table in one pool
+        (:func:`~flexrobot.experiments.model.parallel_runs`; default: all cores, 1: one after the other).
 
     Returns
     -------
     str
-        The Markdown section (tables and figures ``compare_<kind>_k<load>.png``).
+        The Markdown section (tables and figures ``compare_<kind>_k<load>.png``; the wall column is each
+        engine's own wall time, in its worker).
 
     Examples
     --------
@@ -274,16 +311,29 @@ def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: b
              "| load k | model | geometric stiffening | Δτ / RMS τ, chains 1-3 (rigid: RMS, flexible: max) | max Δp (m) | "
              "max Δdeviation / peak, X/Y/Z | wall ours / Exudyn (s) | within tolerance |",
              "|---|---|---|---|---|---|---|---|"]
+    # every case of the section (load, rigid, elements, stiffening, paper circle), then the sag rows
+    table = [case for load in loads for case in
+             [(load, True, ELEMENTS, True, False), (load, False, ELEMENTS, True, False)]
+             + ([(load, False, ELEMENTS, False, False)] if linear_too and load > 0 else [])]
+    study = [] if mesh_load is None else [(mesh_load, False, n, True, False) for n in meshes]
+    paper = [] if mesh_load is None else [(mesh_load, False, n, gs, True)
+                                          for n, gs in ((ELEMENTS, False), (ELEMENTS, True), (2 * ELEMENTS, True))]
+    cases = list(dict.fromkeys(table + study + paper))
+    calls = [(_compare_job, (load, t_end_s, rigid, n, gs, pc)) for load, rigid, n, gs, pc in cases]
+    calls += [(_static_sag, (3.0, n)) for n in sag_meshes]
+    order = sorted(range(len(calls)), key=lambda i: -_cost(calls[i]))   # the longest first: the pool ends together
+    values = dict(zip(order, parallel_runs([calls[i] for i in order], workers)))
+    done = {case: values[i] for i, case in enumerate(cases)}
+    sags = [values[len(cases) + j] for j in range(len(sag_meshes))]
     for load in loads:
-        cfg = default_config().with_load(load)
-        c = compare_case(cfg, t_end_s, True)
+        c = done[load, True, ELEMENTS, True, False]
         _plot(c, fig_dir / f"compare_rigid_k{load:g}.png")
         lines.append(_row(c, "–"))
-        c = compare_case(cfg, t_end_s, False)
+        c = done[load, False, ELEMENTS, True, False]
         _plot(c, fig_dir / f"compare_flexible_k{load:g}.png")
         lines.append(_row(c, "on"))
         if linear_too and load > 0:
-            lines.append(_row(compare_case(cfg.with_fem(geometric_stiffening=False), t_end_s, False), "off"))
+            lines.append(_row(done[load, False, ELEMENTS, False, False], "off"))
     for load in loads:
         for kind in ("rigid", "flexible"):
             lines += ["", f"![{kind} k={load:g}](figures/compare_{kind}_k{load:g}.png)"]
@@ -291,7 +341,8 @@ def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: b
         lines += ["", f"### Mesh study on both sides (flexible, stiffening on, load k = {mesh_load:g})", "",
                   "| elements (both) | max Δτ / RMS τ | max Δdeviation / peak, X/Y/Z | peak deviation (Exudyn, mm) |",
                   "|---|---|---|---|"]
-        for n, c in mesh_study(mesh_load, t_end_s, meshes):
+        for n in meshes:
+            c = done[mesh_load, False, n, True, False]
             lines.append(f"| {n} | " + ", ".join(f"{100 * x:.3f} %" for x in c.torque_max_diff_rel) + " | "
                          + ", ".join(f"{100 * x:.2f} %" for x in c.deviation_max_diff_rel) + " | "
                          + " / ".join(f"{x:.4f}" for x in np.abs(c.exudyn.deviation_mm).max(axis=0)) + " |")
@@ -306,15 +357,15 @@ def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: b
                   "8 elements) is its missing stiffening: the start's vibration drifts in phase.", "",
                   "| elements (both) | geometric stiffening | max Δτ / RMS τ | max Δdeviation / peak, X/Y/Z | "
                   "within tolerance |", "|---|---|---|---|---|"]
-        cfg = default_config().with_load(mesh_load)
-        for n, gs in ((ELEMENTS, False), (ELEMENTS, True), (2 * ELEMENTS, True)):
-            c = compare_case(cfg.with_fem(geometric_stiffening=gs), t_end_s, False, elements=n, trajectory=paper_circle())
+        for case in paper:
+            c = done[case]
+            n, gs = case[2], case[3]
             lines.append(f"| {n} | {'on' if gs else 'off'} | " + ", ".join(f"{100 * x:.3f} %" for x in c.torque_max_diff_rel)
                          + " | " + ", ".join(f"{100 * x:.2f} %" for x in c.deviation_max_diff_rel)
                          + f" | {'yes' if c.passed else '**no**'} |")
     lines += ["", "### Mesh convergence of the static sag (load k = 3, mm)", "",
               "| elements | flexrobot X / Y / Z | Exudyn X / Y / Z |", "|---|---|---|"]
-    for n, ours, exu in static_sag_convergence(meshes=sag_meshes):
+    for n, ours, exu in sags:
         lines.append(f"| {n} | " + " / ".join(f"{x:.4f}" for x in ours) + " | " + " / ".join(f"{x:.4f}" for x in exu) + " |")
     lines += ["", "With geometric stiffening the two independent models agree: the gap left at a given mesh is "
               "the discretisation of Exudyn's 2-node beams (its sag converges as h², ours is converged at 4 "

@@ -1,12 +1,10 @@
-"""The prescribed-drive sections of the report (drive torques, Exudyn cross-check) give the same text on one
-worker and on two: their runs are independent and each worker runs single-threaded."""
+"""The Exudyn cross-check section gives the same text on one worker and on two: its prescribed-drive runs are
+independent and each runs single-threaded."""
 
 import pytest
 
-from flexrobot.experiments import compare, model
+from flexrobot.experiments import compare
 from flexrobot.experiments.control_runs import FAST
-
-pytestmark = pytest.mark.slow  # two worker processes start and load the kernels (a few seconds)
 
 
 def without_wall_times(markdown: str) -> str:
@@ -28,14 +26,7 @@ def test_the_wall_column_is_blanked_and_nothing_else():
     assert without_wall_times(table) == "| robot |·|\n|---|·|\n| paper |·|\n\n| a | b |\n| 1.5 | 2 |"
 
 
-def test_drive_torques_are_the_same_on_one_and_two_workers(tmp_path):
-    (tmp_path / "figures").mkdir()
-    serial = model.torques_experiment(tmp_path, t_end_s=FAST.t_model_s, workers=1)
-    parallel = model.torques_experiment(tmp_path, t_end_s=FAST.t_model_s, workers=2)
-    assert "| paper-robot | flexible |" in serial
-    assert without_wall_times(parallel) == without_wall_times(serial)
-
-
+@pytest.mark.slow  # two worker processes start and load the kernels (about 7 s)
 def test_the_exudyn_cross_check_is_the_same_on_one_and_two_workers(tmp_path):
     pytest.importorskip("exudyn")
     (tmp_path / "figures").mkdir()

@@ -13,12 +13,13 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+from joblib import Parallel, delayed, parallel_config
+from threadpoolctl import threadpool_limits
 
 from ..config import default_config
 from ..dynamics import PrescribedDriveRun
 from ..plots import save_figure, subplots
 from ..trajectories import paper_circle, smooth_circle
-from .model import parallel_runs
 
 #: (torque difference / RMS: RMS of it for rigid, max for flexible; elastic deviation difference / peak).
 #: The paper circle starts with a velocity jump that sets the robot ringing for seconds (1 % damping): a
@@ -143,6 +144,43 @@ def compare_case(config, t_end_s: float, rigid: bool, elements: int = ELEMENTS, 
         wall_ours_s=ours.info["wall_s"], wall_exudyn_s=exu.info["wall_s"], ours=ours, exudyn=exu,
         tolerance_key="flexible, paper circle" if getattr(trajectory, "name", "") == paper_circle().name else "flexible",
     )
+
+
+def _single_threaded(func, *args):
+    """``func(*args)`` with one BLAS/OpenMP thread (as in every worker, so serial and parallel agree)."""
+    with threadpool_limits(limits=1):
+        return func(*args)
+
+
+def parallel_runs(calls, workers: int | None = None) -> list:
+    """``[func(*args) for func, args in calls]`` on ``workers`` processes (joblib), in the order given.
+
+    Each worker gets one BLAS and OpenMP thread (threadpoolctl; loky also sets ``NUMBA_NUM_THREADS=1``), two
+    workers on two cores do not fight, and so does the serial run (``workers=1``: in this process): the
+    results are the same either way. Each ``func``
+    must be a module-level function returning small picklable values (arrays, not models).
+
+    Parameters
+    ----------
+    calls : sequence of (callable, tuple)
+        The functions and their arguments.
+    workers : int, optional
+        Worker processes (default: all cores; 1: in this process).
+
+    Returns
+    -------
+    list
+        The values of the calls, in the order of ``calls``.
+
+    Examples
+    --------
+    >>> parallel_runs([(divmod, (7, 2)), (max, (3, 9))], workers=1)
+    [(3, 1), 9]
+    """
+    if workers == 1 or len(calls) <= 1:
+        return [_single_threaded(func, *args) for func, args in calls]
+    with parallel_config(backend="loky", inner_max_num_threads=1):
+        return Parallel(n_jobs=workers or -1)(delayed(_single_threaded)(func, *args) for func, args in calls)
 
 
 def _plot(c: Comparison, path):
@@ -282,7 +320,7 @@ def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: b
         Beam elements per driven link of the static sag's mesh convergence (both engines).
     workers : int, optional
         Worker processes of the runs, every case of every table in one pool
-        (:func:`~flexrobot.experiments.model.parallel_runs`; default: all cores, 1: one after the other).
+        (:func:`parallel_runs`; default: all cores, 1: one after the other).
 
     Returns
     -------

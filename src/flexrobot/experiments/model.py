@@ -11,8 +11,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from joblib import Parallel, delayed, parallel_config
-from threadpoolctl import threadpool_limits
 
 from ..config import default_config
 from ..dynamics import PrescribedDriveRun, linearized_modes
@@ -28,50 +26,7 @@ def _fmt(x, digits=3):
     return f"{x:.{digits}f}"
 
 
-def _single_threaded(func, *args):
-    """``func(*args)`` with one BLAS/OpenMP thread (as in every worker, so serial and parallel agree)."""
-    with threadpool_limits(limits=1):
-        return func(*args)
-
-
-def parallel_runs(calls, workers: int | None = None) -> list:
-    """``[func(*args) for func, args in calls]`` on ``workers`` processes (joblib), in the order given.
-
-    Each worker gets one BLAS, OpenMP and numba thread (two workers on two cores do not fight), and so does
-    the serial run (``workers=1``: in this process), so the results are the same either way. Each ``func``
-    must be a module-level function returning small picklable values (arrays, not models).
-
-    Parameters
-    ----------
-    calls : sequence of (callable, tuple)
-        The functions and their arguments.
-    workers : int, optional
-        Worker processes (default: all cores; 1: in this process).
-
-    Returns
-    -------
-    list
-        The values of the calls, in the order of ``calls``.
-
-    Examples
-    --------
-    >>> parallel_runs([(divmod, (7, 2)), (max, (3, 9))], workers=1)
-    [(3, 1), 9]
-    """
-    if workers == 1 or len(calls) <= 1:
-        return [_single_threaded(func, *args) for func, args in calls]
-    with parallel_config(backend="loky", inner_max_num_threads=1):
-        return Parallel(n_jobs=workers or -1)(delayed(_single_threaded)(func, *args) for func, args in calls)
-
-
-def _torque_run(variant: str, rigid: bool, t_end_s: float):
-    """One row of :func:`torques_experiment`: (t (s), drive torques (N m), wall time (s)) of the run."""
-    t0 = time.perf_counter()
-    res = PrescribedDriveRun(default_config(variant), paper_circle(), t_end_s, rigid=rigid).run()
-    return res.t_s, res.tau_Nm, time.perf_counter() - t0
-
-
-def torques_experiment(out, t_end_s: float = 3.5, progress: bool = False, workers: int | None = None) -> str:
+def torques_experiment(out, t_end_s: float = 3.5, progress: bool = False) -> str:
     """Figs. 7-8: drive torques along the paper circle, flexible vs rigid model, for both variants.
 
     Parameters
@@ -82,14 +37,11 @@ def torques_experiment(out, t_end_s: float = 3.5, progress: bool = False, worker
         Duration of each run (s).
     progress : bool
         Accepted for the report's section interface; this section prints no progress.
-    workers : int, optional
-        Worker processes of the runs (:func:`parallel_runs`; default: all cores, 1: one after the other).
 
     Returns
     -------
     str
-        The Markdown section (a table of RMS torques, figures ``torques_<variant>.png``; the wall column is
-        each run's own wall time, in its worker).
+        The Markdown section (a table of RMS torques, figures ``torques_<variant>.png``).
 
     Examples
     --------
@@ -109,21 +61,21 @@ def torques_experiment(out, t_end_s: float = 3.5, progress: bool = False, worker
              "| robot | model | RMS torque chain 1 / 2 / 3 (N·m) | min / max torque (N·m) | wall (s) |",
              "|---|---|---|---|---|"]
     after = []
-    cases = [(variant, rigid) for variant in VARIANTS for rigid in (False, True)]
-    done = dict(zip(cases, parallel_runs([(_torque_run, (v, r, t_end_s)) for v, r in cases], workers)))
     for variant in VARIANTS:
-        times, taus = {}, {}
+        cfg = default_config(variant)
+        runs = {}
         for rigid in (False, True):
-            times[rigid], taus[rigid], wall_s = done[variant, rigid]
-            tau = taus[rigid]
-            rms = np.sqrt(np.mean(tau**2, axis=0))
+            t0 = time.perf_counter()
+            runs[rigid] = PrescribedDriveRun(cfg, paper_circle(), t_end_s, rigid=rigid).run()
+            res = runs[rigid]
+            rms = np.sqrt(np.mean(res.tau_Nm**2, axis=0))
             lines.append(f"| {variant} | {'rigid' if rigid else 'flexible'} | "
                          + " / ".join(_fmt(x) for x in rms)
-                         + f" | {tau.min():.2f} / {tau.max():.2f} | {wall_s:.1f} |")
+                         + f" | {res.tau_Nm.min():.2f} / {res.tau_Nm.max():.2f} | {time.perf_counter() - t0:.1f} |")
         fig, axes = subplots(3, 1, figsize=(7, 7), sharex=True)
         for i in range(3):
-            axes[i].plot(times[False], taus[False][:, i], label="flexible model")
-            axes[i].plot(times[True], taus[True][:, i], "--", label="rigid model")
+            axes[i].plot(runs[False].t_s, runs[False].tau_Nm[:, i], label="flexible model")
+            axes[i].plot(runs[True].t_s, runs[True].tau_Nm[:, i], "--", label="rigid model")
             axes[i].set_ylabel(f"τ{i + 1} (N·m)")
             axes[i].grid(True, alpha=0.3)
         axes[0].legend()
@@ -131,7 +83,7 @@ def torques_experiment(out, t_end_s: float = 3.5, progress: bool = False, worker
         axes[-1].set_xlabel("time t (s)")
         name = f"torques_{variant}.png"
         save_figure(fig, fig_dir / name)
-        diff = taus[False] - taus[True]
+        diff = runs[False].tau_Nm - runs[True].tau_Nm
         after += ["", f"![torques {variant}](figures/{name})", "",
                   f"{variant}: flexible minus rigid torque, max |Δτ| per chain = "
                   + ", ".join(f"{x:.3f}" for x in np.abs(diff).max(axis=0)) + " N·m (elastic coupling, "

@@ -29,8 +29,8 @@ def sections(out, progress: bool = True, fast: bool = False, workers: int | None
         The fast configuration (:data:`~flexrobot.experiments.control_runs.FAST`: short runs, one load, a few
         controllers, a coarse mesh): every section and code path, numbers that mean nothing.
     workers : int, optional
-        Worker processes of the sweeps and of the prescribed-drive runs of the drive-torque and cross-check
-        sections (default: the machine's cores).
+        Worker processes of the sweeps and of the cross-check's prescribed-drive runs (default: the
+        machine's cores).
 
     Examples
     --------
@@ -43,7 +43,7 @@ def sections(out, progress: bool = True, fast: bool = False, workers: int | None
     runs = ControlRuns(out, progress=progress, settings=settings, workers=workers)
     t_model = settings.t_model_s
     return [
-        ("model: drive torques", partial(model.torques_experiment, t_end_s=t_model, workers=workers)),
+        ("model: drive torques", partial(model.torques_experiment, t_end_s=t_model)),
         ("model: elastic deviation", partial(model.deviation_experiment, t_end_s=t_model)),
         ("model: natural frequencies", model.modes_experiment),
         ("model: geometric stiffening", partial(model.stiffening_experiment, spinup_t_end_s=settings.t_spinup_s)),

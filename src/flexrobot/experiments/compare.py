@@ -155,10 +155,10 @@ def _single_threaded(func, *args):
 def parallel_runs(calls, workers: int | None = None) -> list:
     """``[func(*args) for func, args in calls]`` on ``workers`` processes (joblib), in the order given.
 
-    Each worker gets one BLAS and OpenMP thread (threadpoolctl; loky also sets ``NUMBA_NUM_THREADS=1``), two
-    workers on two cores do not fight, and so does the serial run (``workers=1``: in this process): the
-    results are the same either way. Each ``func``
-    must be a module-level function returning small picklable values (arrays, not models).
+    Every call runs with one BLAS and OpenMP thread (threadpoolctl; loky also sets ``NUMBA_NUM_THREADS=1``
+    in its workers), in a worker or in this process (``workers=1``): two workers on two cores do not fight,
+    and the results are the same on any number of workers. Each ``func`` must be a module-level function
+    returning small picklable values (arrays, not models).
 
     Parameters
     ----------

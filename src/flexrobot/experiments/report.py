@@ -29,7 +29,8 @@ def sections(out, progress: bool = True, fast: bool = False, workers: int | None
         The fast configuration (:data:`~flexrobot.experiments.control_runs.FAST`: short runs, one load, a few
         controllers, a coarse mesh): every section and code path, numbers that mean nothing.
     workers : int, optional
-        Worker processes of the sweeps (default: the machine's cores).
+        Worker processes of the sweeps and of the cross-check's prescribed-drive runs (default: the
+        machine's cores).
 
     Examples
     --------
@@ -51,7 +52,8 @@ def sections(out, progress: bool = True, fast: bool = False, workers: int | None
         *[(title, partial(func, runs=runs)) for title, func in vibration_control.SECTIONS],
         ("claims: the paper's claims beside our measured answers", partial(control.claims_section, runs=runs)),
         ("cross-check: Exudyn", partial(compare.compare_experiment, t_end_s=t_model, loads=settings.cross_check_loads,
-                                        meshes=settings.cross_check_meshes, sag_meshes=settings.sag_meshes)),
+                                        meshes=settings.cross_check_meshes, sag_meshes=settings.sag_meshes,
+                                        workers=workers)),
     ]
 
 

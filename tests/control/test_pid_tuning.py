@@ -111,3 +111,10 @@ def test_select_tuning_needs_one_cost_per_candidate():
 def test_bandwidth_must_be_positive_and_finite(bandwidth_hz):
     with pytest.raises(FlexrobotError, match="bandwidth"):
         pid_gains_from_bandwidth([0.7, 0.7, 0.7], bandwidth_hz)
+
+
+@pytest.mark.parametrize("inertia", [[0.7, 0.0, 0.7], [0.7, 0.7, -0.1]])
+def test_pole_placement_needs_a_positive_inertia_per_drive(inertia):
+    # m = 0 would give zero gains (an open loop) without a word
+    with pytest.raises(FlexrobotError, match="inertia_kg_m2"):
+        pid_gains_from_bandwidth(inertia, 3.0)

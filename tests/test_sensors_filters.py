@@ -136,3 +136,14 @@ def test_filter_frequencies_must_be_finite_and_positive(key, value):
 def test_unknown_measurement_is_refused():
     with pytest.raises(FlexrobotError, match="measurement 'gps'"):
         Sensors(SensorModel(), PERIOD, LinearReference(), "gps")
+
+
+def test_gauge_noise_follows_the_angles_and_positions_draws():
+    """Each read draws 3 (theta), 3 (P), then one per gauge; with a wide amplifier (a = 1) the strain is the draw."""
+    model = SensorModel(encoder_noise_rad=0.0, platform_noise_m=0.0, strain_noise=2e-7, strain_filter_hz=1e6, seed=3)
+    sensors = Sensors(model, PERIOD, LinearReference(), "encoders")
+    n, gauges = 50, 4
+    reads = [sensors.read(sample(k * PERIOD, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),
+                                 strain=np.full(gauges, 1e-5))) for k in range(n)]
+    draws = np.random.default_rng(3).standard_normal((6 + gauges) * n).reshape(n, 6 + gauges)
+    np.testing.assert_allclose([m.strain for m in reads], 1e-5 + 2e-7 * draws[:, 6:], rtol=1e-12)

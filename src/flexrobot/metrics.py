@@ -128,6 +128,41 @@ def max_mm(results) -> np.ndarray:
     return np.abs(results.deviation_mm).max(axis=0)
 
 
+def residual_mean_square(t_s, y, window_s: float = 0.1, t0_s: float = 0.0) -> np.ndarray:
+    """Mean square of each column of ``y`` minus its centred moving average over ``window_s`` (the part above
+    about 1 / ``window_s``: the vibration), over t >= ``t0_s``; NaN for each column if no sample is that late.
+
+    Parameters
+    ----------
+    t_s : ndarray (N,)
+        Sample times (s), evenly spaced.
+    y : ndarray (N,) or (N, k)
+        The signals (any unit; the result is in its square).
+    window_s : float
+        Width of the moving average (s).
+    t0_s : float
+        Start of the interval (s).
+
+    Examples
+    --------
+    >>> t = np.arange(1000) * 1e-3
+    >>> residual_mean_square(t, np.column_stack([np.sin(2 * np.pi * 50.0 * t), np.ones(1000)])).round(2)   # 1/2, 0
+    array([0.5, 0. ])
+    """
+    y = np.asarray(y, dtype=float).reshape(len(t_s), -1)
+    late = np.asarray(t_s) >= t0_s
+    if not late.any():
+        return np.full(y.shape[1], np.nan)
+    dt = float(np.median(np.diff(t_s)))
+    w = max(int(round(window_s / dt)), 1)
+    kernel = np.ones(w) / w
+    out = np.empty(y.shape[1])
+    for j in range(y.shape[1]):
+        smooth = np.convolve(np.pad(y[:, j], (w // 2, w - 1 - w // 2), mode="edge"), kernel, mode="valid")
+        out[j] = np.mean((y[late, j] - smooth[late]) ** 2)
+    return out
+
+
 def vibration_um(results, window_s: float = 0.1, t0_s: float = 0.0) -> float:
     """RMS over the chains of the tip deflection minus its centred moving average over ``window_s`` (the part
     above about 5 Hz: the elastic vibration), in micrometres, over t >= ``t0_s``; NaN without tip deflections.
@@ -153,15 +188,8 @@ def vibration_um(results, window_s: float = 0.1, t0_s: float = 0.0) -> float:
     keys = [k for k in ("tip_deflection1_m", "tip_deflection2_m", "tip_deflection3_m") if k in results.extra]
     if not keys:
         return float("nan")
-    dt = float(np.median(np.diff(results.t_s)))
-    w = max(int(round(window_s / dt)), 1)
-    kernel = np.ones(w) / w
-    out = []
-    for k in keys:
-        y = results.extra[k]
-        smooth = np.convolve(np.pad(y, (w // 2, w - 1 - w // 2), mode="edge"), kernel, mode="valid")
-        out.append(np.mean(((y - smooth)[results.t_s >= t0_s]) ** 2))
-    return 1e6 * float(np.sqrt(np.mean(out)))
+    tips = np.column_stack([results.extra[k] for k in keys])
+    return 1e6 * float(np.sqrt(np.mean(residual_mean_square(results.t_s, tips, window_s, t0_s))))
 
 
 def tuning_cost(results, tail_from_s: float = TAIL_FROM_S, tail_weight: float = 10.0) -> float:

@@ -229,7 +229,8 @@ def training_section(out, runs: ControlRuns) -> str:
         val_err.append(float(np.sqrt(np.mean((h @ w5[:, i] - val["targets"][:, i]) ** 2))))
         spread.append(float(np.std(val["targets"][:, i])))
         h = net.hidden(rec["x"][held_idx, i, :])
-        held_err.append(float(np.sqrt(np.mean((h @ w5[:, i] - rec["targets"][held_idx, i]) ** 2))))
+        held_err.append(float(np.sqrt(np.mean((h @ w5[:, i] - rec["targets"][held_idx, i]) ** 2)))
+                        if len(held_idx) else float("nan"))  # none left out: a fast report's short recording
     lines += ["", f"RMS error on all {n_val} samples of the validation run: {_axes3(val_err, 2)} N·m (drives 1 / 2 / 3), "
               f"against a spread (standard deviation) of its targets of {_axes3(spread, 2)} N·m; on the "
               f"{len(held_idx)} samples of the training run left out of the NS (interleaved 1 ms apart with the "

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamics import PrescribedDriveRun, linearized_modes
-from ..metrics import TAIL_FROM_S, max_mm
+from ..metrics import TAIL_FROM_S, max_mm, residual_mean_square
 from ..plots import save_figure, subplots
 from ..trajectories import paper_circle
 from .control_runs import FAST, ControlRuns
@@ -96,19 +96,12 @@ def _tip(res, i, axis):
 
 def _vibration_per_axis_um(res, t0_s: float = TAIL_FROM_S, window_s: float = 0.1) -> np.ndarray:
     """RMS over the chains of each axis' tip deflection minus its 0.1 s moving average (µm), t >= ``t0_s``."""
-    dt = float(np.median(np.diff(res.t_s)))
-    w = max(int(round(window_s / dt)), 1)
-    kernel = np.ones(w) / w
     out = []
     for axis in AXES:
-        parts = []
-        for i in range(3):
-            y = _tip(res, i, axis)
-            if y is None:
-                return np.full(3, np.nan)
-            smooth = np.convolve(np.pad(y, (w // 2, w - 1 - w // 2), mode="edge"), kernel, mode="valid")
-            parts.append((y - smooth)[res.t_s >= t0_s])
-        out.append(1e6 * float(np.sqrt(np.mean(np.square(parts)))))
+        tips = [_tip(res, i, axis) for i in range(3)]
+        if any(y is None for y in tips):
+            return np.full(3, np.nan)
+        out.append(1e6 * float(np.sqrt(np.mean(residual_mean_square(res.t_s, np.column_stack(tips), window_s, t0_s)))))
     return np.array(out)
 
 

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..control.asmnn_plus import ASMNNPlus
 from ..control.registry import CONTROLLERS as REGISTRY
-from ..metrics import TAIL_FROM_S, max_mm, tail_rms_mm, vibration_um
+from ..metrics import TAIL_FROM_S, max_mm, residual_mean_square, tail_rms_mm, vibration_um
 from ..plots import save_figure, subplots
 from ..sweep import cases, run_cases
 from .control_runs import MASS_ERROR, ControlRuns, canonical
@@ -72,16 +72,7 @@ def platform_vibration_um(results, window_s: float = 0.1, t0_s: float = TAIL_FRO
     >>> round(platform_vibration_um(Results(t, np.zeros((2000, 3)), p, np.zeros((2000, 3)))), 3)
     0.408
     """
-    dev = results.deviation_mm
-    dt = float(np.median(np.diff(results.t_s)))
-    w = max(int(round(window_s / dt)), 1)
-    kernel = np.ones(w) / w
-    out = []
-    for j in range(3):
-        y = dev[:, j]
-        smooth = np.convolve(np.pad(y, (w // 2, w - 1 - w // 2), mode="edge"), kernel, mode="valid")
-        out.append(np.mean(((y - smooth)[results.t_s >= t0_s]) ** 2))
-    return 1e3 * float(np.sqrt(np.mean(out)))
+    return 1e3 * float(np.sqrt(np.mean(residual_mean_square(results.t_s, results.deviation_mm, window_s, t0_s))))
 
 
 def pick_and_place_spec(runs: ControlRuns, controller: str = "asmnn-plus"):
@@ -315,16 +306,15 @@ def tip_section(out, runs: ControlRuns) -> str:
         for label, r, style in results:
             vib, peak = [], []
             for j, axis in enumerate(AXES):
-                parts = []
+                tips = []
                 for i in range(3):
                     y = r.extra.get(f"tip_deflection{i + 1}_{axis}_m")
                     if y is None:
                         continue
                     axes[i, j].plot(r.t_s, 1e6 * y, style, lw=0.8, label=label)
-                    w = 100
-                    smooth = np.convolve(np.pad(y, (w // 2, w - 1 - w // 2), mode="edge"), np.ones(w) / w, mode="valid")
-                    parts.append((y - smooth)[r.t_s >= TAIL_FROM_S])
-                vib.append(1e6 * float(np.sqrt(np.mean(np.square(parts)))) if parts else float("nan"))
+                    tips.append(y)
+                vib.append(1e6 * float(np.sqrt(np.mean(residual_mean_square(r.t_s, np.column_stack(tips), t0_s=TAIL_FROM_S))))
+                           if tips else float("nan"))
                 peak.append(max((1e6 * float(np.max(np.abs(r.extra[f"tip_deflection{i + 1}_{axis}_m"])))
                                  for i in range(3) if f"tip_deflection{i + 1}_{axis}_m" in r.extra), default=float("nan")))
             lines.append(f"| {k:g} | {label} | {_v(vib, 2)} | {_v(peak, 1)} |")

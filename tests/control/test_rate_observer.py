@@ -109,3 +109,11 @@ def test_sampled_loop_with_the_observer_is_the_recursion_the_controller_runs(ord
         z = p @ z
     assert np.allclose(z[:n], x, rtol=1e-8, atol=1e-12)
     assert np.allclose(z[n + 3:n + 6], omega, rtol=1e-8, atol=1e-12)
+
+
+@pytest.mark.parametrize("bandwidth_hz", [0.0, 500.0, -1.0, float("nan")])
+def test_the_bandwidth_must_be_positive_and_below_nyquist(bandwidth_hz):
+    """At T = 1 ms the observer's poles exp(-2 pi f_o T) need 0 < f_o < 500 Hz; the message gives the range."""
+    with pytest.raises(FlexrobotError, match=r"must be in \(0, 500\) Hz"):
+        observer_gain(bandwidth_hz, 1e-3)
+    assert observer_gain(499.0, 1e-3).shape == (3,)

@@ -192,6 +192,39 @@ def vibration_um(results, window_s: float = 0.1, t0_s: float = 0.0) -> float:
     return 1e6 * float(np.sqrt(np.mean(residual_mean_square(results.t_s, tips, window_s, t0_s))))
 
 
+def vibration_per_axis_um(results, window_s: float = 0.1, t0_s: float = 0.0) -> np.ndarray:
+    """:func:`vibration_um` per global axis (3,), um: RMS over the chains of ``tip_deflection{i}_{x,y,z}_m``
+    minus its centred moving average over ``window_s``, over t >= ``t0_s``; NaN without those columns.
+
+    Parameters
+    ----------
+    results : Results
+        A run with ``tip_deflection{1,2,3}_{x,y,z}_m`` in its ``extra`` columns.
+    window_s : float
+        Width of the moving average (s).
+    t0_s : float
+        Start of the interval (s).
+
+    Examples
+    --------
+    >>> from flexrobot.results import Results
+    >>> t = np.arange(1000) * 1e-3
+    >>> wave = 1e-6 * np.sin(2 * np.pi * 50.0 * t)   # 1 um at 50 Hz along Z only
+    >>> tips = {f"tip_deflection{i}_{a}_m": wave if a == "z" else 0.0 * t for i in (1, 2, 3) for a in "xyz"}
+    >>> res = Results(t, np.zeros((1000, 3)), np.zeros((1000, 3)), np.zeros((1000, 3)), extra=tips)
+    >>> vibration_per_axis_um(res).round(2)
+    array([0.  , 0.  , 0.71])
+    """
+    out = []
+    for axis in "xyz":
+        keys = [f"tip_deflection{i}_{axis}_m" for i in (1, 2, 3)]
+        if any(k not in results.extra for k in keys):
+            return np.full(3, np.nan)
+        tips = np.column_stack([results.extra[k] for k in keys])
+        out.append(1e6 * float(np.sqrt(np.mean(residual_mean_square(results.t_s, tips, window_s, t0_s)))))
+    return np.array(out)
+
+
 def tuning_cost(results, tail_from_s: float = TAIL_FROM_S, tail_weight: float = 10.0) -> float:
     """The cost by which gains are selected on the tuning trajectory (mm): the largest per-axis max deviation
     plus ``tail_weight`` times the largest per-axis RMS deviation after ``tail_from_s`` (the transient's peak

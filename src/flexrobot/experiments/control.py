@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..control.pid import candidate_label, default_pid_candidates
-from ..metrics import TAIL_FROM_S, max_mm, tail_rms_mm, vibration_um
+from ..metrics import TAIL_FROM_S, max_mm, tail_rms_mm, vibration_per_axis_um, vibration_um
 from ..runs import TRAINING, Scenario, fit_recording, network, training_split
 from ..control.excitation import validation_trajectory
 from .figures import (
@@ -883,7 +883,6 @@ def claims_section(out, runs: ControlRuns) -> str:
     >>> max(runs.settings.loads), max(FULL.loads)
     (0, 5)
     """
-    from .vibration import _vibration_per_axis_um
 
     rows = []
     # Eq. 12: the rigid-flexible coupled feedforward
@@ -934,8 +933,9 @@ def claims_section(out, runs: ControlRuns) -> str:
                  f"(pretrained per load: {_axes3(tail5v, 4)} mm)",
                  "reproduced" if np.all(tail5 < 0.1) else f"not reproduced at k = {heavy}"))
     # Figs. 17-19: vibration with and without control
-    vib = {k: (float(np.linalg.norm(_vibration_per_axis_um(runs.run("prescribed", k)))),
-               float(np.linalg.norm(_vibration_per_axis_um(runs.run("asmnn", k))))) for k in runs.settings.loads}
+    vib = {k: (float(np.linalg.norm(vibration_per_axis_um(runs.run("prescribed", k), t0_s=TAIL_FROM_S))),
+               float(np.linalg.norm(vibration_per_axis_um(runs.run("asmnn", k), t0_s=TAIL_FROM_S))))
+           for k in runs.settings.loads}
     rows.append(("Figs. 17-19: the controller suppresses the links' elastic vibration",
                  "vibration for t ≥ 1 s (µm, norm of X / Y / Z), prescribed drives vs ASMNN: "
                  + "; ".join(f"k = {k}: {p:.1f} vs {a:.1f}" for k, (p, a) in vib.items()),

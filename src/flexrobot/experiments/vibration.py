@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..dynamics import PrescribedDriveRun, linearized_modes
-from ..metrics import TAIL_FROM_S, max_mm, residual_mean_square
+from ..metrics import TAIL_FROM_S, max_mm, vibration_per_axis_um
 from ..plots import save_figure, subplots
 from ..trajectories import paper_circle
 from .control_runs import FAST, ControlRuns
@@ -92,17 +92,6 @@ def spectrum(t_s, y):
 def _tip(res, i, axis):
     key = f"tip_deflection{i + 1}_{axis}_m"
     return res.extra[key] if key in res.extra else None
-
-
-def _vibration_per_axis_um(res, t0_s: float = TAIL_FROM_S, window_s: float = 0.1) -> np.ndarray:
-    """RMS over the chains of each axis' tip deflection minus its 0.1 s moving average (µm), t >= ``t0_s``."""
-    out = []
-    for axis in AXES:
-        tips = [_tip(res, i, axis) for i in range(3)]
-        if any(y is None for y in tips):
-            return np.full(3, np.nan)
-        out.append(1e6 * float(np.sqrt(np.mean(residual_mean_square(res.t_s, np.column_stack(tips), window_s, t0_s)))))
-    return np.array(out)
 
 
 def _peak(freq, amp, lo: float = 5.0):
@@ -213,7 +202,7 @@ def vibration_section(out, runs: ControlRuns) -> str:
             keys = [f"platform_alpha{j}_rad" for j in (1, 2, 3)]
             rot = (1e6 * max(float(np.max(np.abs(r.extra[key]))) for key in keys)) if all(
                 key in r.extra for key in keys) else float("nan")
-            vib = _vibration_per_axis_um(r)
+            vib = vibration_per_axis_um(r, t0_s=TAIL_FROM_S)
             verdict.append((k, label, float(np.linalg.norm(vib))))
             table.append(f"| {k} | {label} | {' / '.join(f'{v:.2f}' for v in vib)} | "
                          f"{' / '.join(f'{v:.1f}' for v in tips)} | {tf:.1f}, {1e6 * ta:.2f} | {pf:.1f}, {pa:.4f} | "

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..control.asmnn_plus import ASMNNPlus
 from ..control.registry import CONTROLLERS as REGISTRY
-from ..metrics import TAIL_FROM_S, max_mm, residual_mean_square, tail_rms_mm, vibration_um
+from ..metrics import TAIL_FROM_S, max_mm, residual_mean_square, tail_rms_mm, vibration_per_axis_um, vibration_um
 from ..plots import save_figure, subplots
 from ..sweep import cases, run_cases
 from .control_runs import MASS_ERROR, ControlRuns, canonical
@@ -304,20 +304,15 @@ def tip_section(out, runs: ControlRuns) -> str:
         results = [(label, runs.run(name, k, **fields), style) for label, name, fields, style in WITH_WITHOUT]
         fig, axes = subplots(3, 3, figsize=(11, 8), sharex=True)
         for label, r, style in results:
-            vib, peak = [], []
+            peak = []
             for j, axis in enumerate(AXES):
-                tips = []
                 for i in range(3):
                     y = r.extra.get(f"tip_deflection{i + 1}_{axis}_m")
-                    if y is None:
-                        continue
-                    axes[i, j].plot(r.t_s, 1e6 * y, style, lw=0.8, label=label)
-                    tips.append(y)
-                vib.append(1e6 * float(np.sqrt(np.mean(residual_mean_square(r.t_s, np.column_stack(tips), t0_s=TAIL_FROM_S))))
-                           if tips else float("nan"))
+                    if y is not None:
+                        axes[i, j].plot(r.t_s, 1e6 * y, style, lw=0.8, label=label)
                 peak.append(max((1e6 * float(np.max(np.abs(r.extra[f"tip_deflection{i + 1}_{axis}_m"])))
                                  for i in range(3) if f"tip_deflection{i + 1}_{axis}_m" in r.extra), default=float("nan")))
-            lines.append(f"| {k:g} | {label} | {_v(vib, 2)} | {_v(peak, 1)} |")
+            lines.append(f"| {k:g} | {label} | {_v(vibration_per_axis_um(r, t0_s=TAIL_FROM_S), 2)} | {_v(peak, 1)} |")
         for i in range(3):
             for j, axis in enumerate(AXES):
                 axes[i, j].set_ylabel(f"chain {i + 1} tip {axis.upper()} (µm)")

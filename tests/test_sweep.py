@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 import xarray as xr
+from joblib import Memory
 
 import flexrobot.sweep as sweep_module
 from flexrobot.cli import main
@@ -109,3 +110,30 @@ def test_feedforward_and_pretraining_load_are_swept_and_share_their_training_run
     assert sum(k[0] == "feedforward" for k in jobs) == 1
     with pytest.raises(FlexrobotError, match="feedforward 'stiff'"):
         cases(BASE, feedforward=["stiff"])
+
+
+def test_cases_on_one_recording_share_one_network_fit(tmp_path, monkeypatch):
+    """The offline training runs once per (recording, hidden units), not once per case; the cases' weights
+    are those of a fit made outside the sweep."""
+    import flexrobot.runs as runs_module
+
+    fits = []
+    real = runs_module.fit_recording
+
+    def counting(recording, n_hidden=5, **train):
+        fits.append(n_hidden)
+        return real(recording, n_hidden, **train)
+
+    monkeypatch.setattr(runs_module, "fit_recording", counting)
+    base = RunSpec(controller="asmnn", t_end_s=0.005, t_record_s=0.02, elements=2)
+    grid = cases(base, load=[0.0, 3.0], gains={"n_hidden": [3, 5]})
+    assert len(sweep_module._fit_jobs([s for _, s in grid])) == 2  # one recording (unloaded), two networks
+    sweep(tmp_path, base, load=[0.0, 3.0], gains={"n_hidden": [3, 5]}, workers=1, progress=False)
+    assert sorted(fits) == [3, 5]
+    spec = dict((tuple(c.values()), s) for c, s in grid)[(3.0, 3)]
+    fresh = runs_module.pretrained_weights(spec.pretraining_spec(), "fused", 3)
+    # (a str location, as the sweep: joblib keeps a Path location as another cache, without its "joblib" folder)
+    cached = runs_module.cached_pretrained_weights(Memory(str(tmp_path / "cache"), verbose=0), spec.pretraining_spec(),
+                                                   "fused", 3)
+    np.testing.assert_array_equal(cached, fresh)
+    assert sorted(fits) == [3, 3, 5]  # the fresh fit; the cached one was read (the cases' measurement: fused)

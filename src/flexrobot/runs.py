@@ -510,6 +510,56 @@ def fit_recording(recording: dict, n_hidden: int = 5, **train):
                        n_samples=DEFAULT_TRAINING_SAMPLES, seed=0, **{**TRAINING, **train})
 
 
+def pretrained_weights(spec: "RunSpec", measurement: str, n_hidden: int = 5, memory=None) -> np.ndarray:
+    """The network's offline-trained weights (``n_hidden``, 3): :func:`fit_recording` of the pretraining
+    recording of ``spec`` (:func:`record_training_run`, from ``memory`` if it holds it).
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The pretraining case (:meth:`RunSpec.pretraining_spec`).
+    measurement : str
+        The measurement of the controller that uses the weights.
+    n_hidden : int
+        Hidden units per drive (-).
+    memory : joblib.Memory, optional
+        The cache of the recordings.
+
+    Examples
+    --------
+    >>> spec = RunSpec(controller="asmnn", t_record_s=0.02, elements=2).pretraining_spec()
+    >>> pretrained_weights(spec, "encoders", 3).shape     # (n_hidden, drives), from a 20 ms recording
+    (3, 3)
+    """
+    recording = _cached(memory, record_training_run)(spec, measurement)
+    return fit_recording(recording, n_hidden).weights
+
+
+def cached_pretrained_weights(memory, spec: "RunSpec", measurement: str, n_hidden: int = 5) -> np.ndarray:
+    """:func:`pretrained_weights`, computed once per (recording, ``n_hidden``) in ``memory`` (a sweep's cache:
+    every case on the same recording reads the same fit instead of training the network again).
+
+    Parameters
+    ----------
+    memory : joblib.Memory or None
+        The cache (None: computed here).
+    spec, measurement, n_hidden
+        As :func:`pretrained_weights`.
+
+    Examples
+    --------
+    >>> import tempfile, joblib
+    >>> spec = RunSpec(controller="asmnn", t_record_s=0.02, elements=2).pretraining_spec()
+    >>> memory = joblib.Memory(tempfile.mkdtemp(), verbose=0)
+    >>> w = cached_pretrained_weights(memory, spec, "encoders", 3)
+    >>> w.shape, bool((w == cached_pretrained_weights(memory, spec, "encoders", 3)).all())  # the second: read
+    ((3, 3), True)
+    """
+    if memory is None:
+        return pretrained_weights(spec, measurement, n_hidden)
+    return memory.cache(pretrained_weights, ignore=["memory"])(spec, measurement, n_hidden, memory=memory)
+
+
 class Run:
     """The built objects of one case: made once from a :class:`RunSpec`, passed down, never rebuilt.
 
@@ -564,8 +614,8 @@ class Run:
         weights, tuning = params.pop("weights", None), None
         params.update(vibration_blocks(self, row.needs, memory))
         if "pretraining" in row.needs and weights is None:
-            recording = _cached(memory, record_training_run)(spec.pretraining_spec(), measurement)
-            weights = fit_recording(recording, int(params.get("n_hidden", network().n_hidden))).weights
+            weights = cached_pretrained_weights(memory, spec.pretraining_spec(), measurement,
+                                                int(params.get("n_hidden", network().n_hidden)))
         if "tuning" in row.needs:
             tuning = tune_pid_gains(spec, measurement, memory)
         if weights is not None and "pretraining" not in row.needs:
@@ -976,5 +1026,5 @@ def simulate(spec: RunSpec, memory=None, progress: bool = False):
     return Run(spec, memory).run(progress)
 
 
-__all__ = ["ENGINES", "FEEDFORWARDS", "Run", "flexible_tau0_samples", "RunSpec", "Scenario", "fit_recording", "network", "pid_candidate_cost", "record_training_run", "simulate",
+__all__ = ["ENGINES", "FEEDFORWARDS", "Run", "flexible_tau0_samples", "RunSpec", "Scenario", "cached_pretrained_weights", "fit_recording", "network", "pretrained_weights", "pid_candidate_cost", "record_training_run", "simulate",
            "training_split", "tune_pid_gains"]

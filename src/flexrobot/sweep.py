@@ -37,7 +37,8 @@ from .errors import FlexrobotError, SimulationError
 from .metrics import tail_rms_mm
 from .results import Results
 from .control.pid import default_pid_candidates
-from .runs import Run, RunSpec, flexible_tau0_samples, pid_candidate_cost, record_training_run
+from .runs import (Run, RunSpec, cached_pretrained_weights, flexible_tau0_samples, network, pid_candidate_cost,
+                   record_training_run)
 
 #: Sweepable RunSpec fields -> the type of their values: the only list of them.
 PARAMETERS = {"controller": str, "load": float, "mass_error": float, "trajectory": str, "elements": int, "seed": int,
@@ -141,6 +142,31 @@ def _train(func, spec: RunSpec, args: tuple, cache_dir: str) -> None:
         pass  # the case that needs it reports the error itself
 
 
+def _fit(spec: RunSpec, measurement: str, n_hidden: int, cache_dir: str) -> None:
+    """One offline training of the network on a cached recording, into the shared cache."""
+    from joblib import Memory
+
+    try:
+        cached_pretrained_weights(Memory(cache_dir, verbose=0), spec, measurement, n_hidden)
+    except FlexrobotError:
+        pass  # the case that needs it reports the error itself
+
+
+def _fit_jobs(specs) -> list:
+    """The distinct offline trainings (pretraining spec, measurement, hidden units) that ``specs`` need."""
+    jobs = {}
+    for spec in specs:
+        if not isinstance(spec.controller, str):
+            continue
+        row = controller_spec(spec.controller)
+        gains = dict(spec.gains)
+        if "pretraining" in row.needs and "weights" not in gains:
+            measurement = spec.measurement or gains.get("measurement", row.measurement)
+            pre, n_hidden = spec.pretraining_spec(), int(gains.get("n_hidden", network().n_hidden))
+            jobs[(pre.key(), measurement, n_hidden)] = (pre, measurement, n_hidden)
+    return list(jobs.values())
+
+
 def _training_jobs(specs) -> dict:
     """The distinct training runs that ``specs`` need: key -> (function, first argument, other arguments).
     The pretraining recordings, the PID candidates and the nominal flexible runs of the flexible tau_0."""
@@ -199,6 +225,8 @@ def run_cases(out_dir, specs, workers: int | None = None, scheduler=None, progre
     jobs = _training_jobs(todo).values()
     _parallel([delayed(_train)(func, spec, args, cache_dir) for func, spec, args in jobs],
               workers, scheduler, progress, "training runs")
+    _parallel([delayed(_fit)(spec, measurement, n_hidden, cache_dir) for spec, measurement, n_hidden in _fit_jobs(todo)],
+              workers, scheduler, progress, "network fits")
     _parallel([delayed(_run_case)(spec, out, cache_dir) for spec in todo], workers, scheduler, progress, "cases")
 
 

@@ -3,6 +3,7 @@ PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+COMPILED := $(VENV)/.compiled
 
 .PHONY: test coverage paper bench mutation clean
 
@@ -13,7 +14,17 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-test: $(STAMP)
+# numba compiles each kernel into its on-disk cache (src/flexrobot/__pycache__) at its first call: about a
+# minute of CPU, paid by the first run of every process pool. Done once here, after the install (like the
+# build of a compiled extension), by the fast report, which calls every kernel the report and the tests use.
+# A changed source file is recompiled at its next call, as always.
+$(COMPILED): $(STAMP)
+	rm -rf $(VENV)/precompile
+	$(BIN)/flexrobot paper --fast --workers 1 --quiet --out $(VENV)/precompile
+	rm -rf $(VENV)/precompile
+	touch $@
+
+test: $(COMPILED)
 	$(BIN)/python -m pytest
 
 # line coverage of the package (the whole suite, in parallel; >= 90 %), then the same without experiments/
@@ -21,7 +32,7 @@ coverage: $(STAMP)
 	$(BIN)/python -m pytest -q --cov=flexrobot --cov-report=term --cov-fail-under=90
 	$(BIN)/python -m coverage report --omit='*/experiments/*' --skip-covered
 
-paper: $(STAMP)
+paper: $(COMPILED)
 	$(BIN)/flexrobot paper --out results/paper
 
 # mutation testing of the physics and control core (slow, not in CI; docs/testing.md). Options:

@@ -61,3 +61,26 @@ def test_summary_is_written_last(tmp_path, monkeypatch):
     monkeypatch.setattr(results, "atomic_write", lambda path, text: order.append(os.path.basename(path)))
     _results(1).save(tmp_path)
     assert order == ["timeseries.csv", "results.nc", "summary.json"]
+
+
+def test_the_fast_reader_gives_what_xarray_reads(tmp_path):
+    """Results.read_netcdf (h5py) against xarray's reading of the same file: every array, NaN included, the
+    extra columns in their order, and the info."""
+    import xarray as xr
+
+    rng = np.random.default_rng(3)
+    t = np.arange(50) * 1e-3
+    extra = {"energy_J": rng.normal(size=50), "tip_deflection1_m": np.where(t > 0.02, np.nan, t),
+             "platform_alpha1_rad": rng.normal(size=50)}
+    res = Results(t, rng.normal(size=(50, 3)), rng.normal(size=(50, 3)), rng.normal(size=(50, 3)), extra=extra,
+                  info={"status": "diverged: t = 0.049 s: NaN", "controller": "ctc", "load_factor": 3.0})
+    path = res.save(tmp_path, plots=False) / "results.nc"
+    fast = Results.read_netcdf(path)
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        slow = Results.from_xarray(ds.load())
+    for name in ("t_s", "tau_Nm", "p_m", "pd_m"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name))
+    assert list(fast.extra) == list(slow.extra) == list(extra)
+    for key in extra:
+        np.testing.assert_array_equal(fast.extra[key], slow.extra[key])
+    assert fast.info == slow.info and (fast.info["status"], fast.info["stopped"]) == ("diverged", "t = 0.049 s: NaN")

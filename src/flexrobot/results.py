@@ -212,6 +212,36 @@ class Results:
         return cls(ds["t_s"].values, ds["tau_Nm"].values, ds["p_m"].values, ds["pd_m"].values, info=info, extra=extra)
 
     @classmethod
+    def read_netcdf(cls, path) -> "Results":
+        """Read a ``results.nc`` that :meth:`save` wrote: the same arrays and info as
+        ``Results.from_xarray(xarray.open_dataset(path))``, read with h5py (a NetCDF4 file is an HDF5 file, one
+        dataset per variable) without xarray's decoding layer, about 30x faster: a sweep's dataset and the
+        report read hundreds of them.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file.
+
+        Examples
+        --------
+        >>> import tempfile
+        >>> res = Results(np.array([0.0, 0.001]), np.ones((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)),
+        ...               extra={"energy_J": np.array([0.0, 0.5])})
+        >>> back = Results.read_netcdf(res.save(tempfile.mkdtemp(), plots=False) / "results.nc")
+        >>> back.extra["energy_J"], back.info["status"]
+        (array([0. , 0.5]), 'ok')
+        """
+        import h5py
+
+        with h5py.File(path, "r") as h5:
+            summary = h5.attrs.get("summary", "{}")
+            info = json.loads(summary.decode() if isinstance(summary, bytes) else summary, parse_constant=float)
+            arrays = {name: h5[name][()] for name in h5 if name not in ("drive", "axis")}  # creation order
+        extra = {k: v for k, v in arrays.items() if k not in ("t_s", "tau_Nm", "p_m", "pd_m")}
+        return cls(arrays["t_s"], arrays["tau_Nm"], arrays["p_m"], arrays["pd_m"], info=info, extra=extra)
+
+    @classmethod
     def load(cls, out_dir) -> "Results":
         """Read back a directory written by :meth:`save`.
 
@@ -230,18 +260,13 @@ class Results:
         (array([0. , 0.5]), 'ok')
         """
         out = Path(out_dir)
-        with open(out / "timeseries.csv") as fh:
-            cols = fh.readline().strip().split(",")
-        data = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1, ndmin=2)
-        info = json.loads((out / "summary.json").read_text(), parse_constant=float)
-        extra = {c: data[:, i] for i, c in enumerate(cols) if c not in BASE_COLUMNS}
-        states = {}
+        res = cls.read_netcdf(out / "results.nc")
         if (out / "states.npz").is_file():
             with np.load(out / "states.npz") as npz:
-                states = {k: npz[k] for k in npz.files}
-        config_toml = (out / "config.toml").read_text() if (out / "config.toml").is_file() else None
-        return cls(data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:10], info=info, extra=extra, states=states,
-                   config_toml=config_toml)
+                res.states = {k: npz[k] for k in npz.files}
+        if (out / "config.toml").is_file():
+            res.config_toml = (out / "config.toml").read_text()
+        return res
 
 
 

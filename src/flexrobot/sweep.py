@@ -336,8 +336,7 @@ def collect(out_dir, grid) -> "xarray.Dataset":
         path = _case_dir(out, spec) / "results.nc"
         if not path.exists():
             continue
-        with xr.open_dataset(path, engine="h5netcdf") as ds:
-            res = Results.from_xarray(ds.load())
+        res = Results.read_netcdf(path)
         s = res.summary()
         status[idx] = s["status"] + (f": {s['stopped']}" if "stopped" in s else "")
         if len(res.t_s):

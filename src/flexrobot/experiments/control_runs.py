@@ -340,7 +340,6 @@ class ControlRuns:
         'pid'
         """
         from ..results import Results
-        import xarray as xr
 
         spec = canonical(spec)
         key = spec.key()
@@ -351,8 +350,7 @@ class ControlRuns:
             self.ensure()
         if not path.exists():  # a case of no group
             run_cases(self.dir, [spec], self.workers, progress=False)
-        with xr.open_dataset(path, engine="h5netcdf") as ds:
-            self._results[key] = Results.from_xarray(ds.load())
+        self._results[key] = Results.read_netcdf(path)
         return self._results[key]
 
     def prescribed(self, load: float):

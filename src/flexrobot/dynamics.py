@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Callable, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -726,6 +727,64 @@ def elastic_outputs_kernel(qs, tip_disp, n_chain, axes, rotation_start, out):
             out[k, 12 + j] = q[rotation_start + j]
 
 
+class CompiledPlant(NamedTuple):
+    """A plant for the compiled closed loop (:meth:`RobotPlant.compiled`).
+
+    Attributes
+    ----------
+    step : tuple
+        :meth:`~flexrobot.stepper.Stepper.kernel_arguments` of the plant's state (advanced in place).
+    steps_per_period : int
+        Integrator steps per control period.
+    step_s : float
+        The integrator step h (s).
+    n_coordinates : int
+        Length of q (a snapshot).
+    measure : tuple
+        :func:`plant_measure_kernel`'s arguments after q, v: drive indices, the platform's first index, the
+        strain rows (n_strain, n).
+    outputs : tuple
+        :func:`plant_outputs_kernel`'s arguments after q.
+    output_names : tuple of str
+        The columns :func:`plant_outputs_kernel` writes (:meth:`RobotPlant.outputs`' keys, in order).
+    finish : callable
+        ``finish(k_first, status)`` after the compiled steps, the last call's from grid step ``k_first`` (None:
+        no call): the plant's time at its last converged step; SimulationError naming the time if a step failed.
+    """
+
+    step: tuple
+    steps_per_period: int
+    step_s: float
+    n_coordinates: int
+    measure: tuple
+    outputs: tuple
+    output_names: tuple
+    finish: Callable
+
+
+@njit(cache=True)
+def plant_measure_kernel(q, v, drive_index, platform_start, strain_rows, out):
+    """:meth:`RobotPlant.measure` into ``out``: theta_1 (3), theta_1_dot (3), P (3), P_dot (3), the root strains
+    C q (n_strain)."""
+    for i in range(3):
+        out[i], out[3 + i] = q[drive_index[i]], v[drive_index[i]]
+        out[6 + i], out[9 + i] = q[platform_start + i], v[platform_start + i]
+    for r in range(strain_rows.shape[0]):
+        acc = 0.0
+        for j in range(strain_rows.shape[1]):
+            acc += strain_rows[r, j] * q[j]
+        out[12 + r] = acc
+
+
+@njit(cache=True)
+def plant_outputs_kernel(q, args, row):
+    """:meth:`RobotPlant.outputs` into ``row``: the columns of :data:`ELASTIC_OUTPUTS`, then the strain energy (J)."""
+    tip_disp, n_chain, axes, rotation_start, starts, n_elastic, stiffness, rows, parameters, geometric = args
+    elastic_outputs_kernel(q.reshape((1, q.shape[0])), tip_disp, n_chain, axes, rotation_start,
+                           row[:len(ELASTIC_OUTPUTS)].reshape((1, len(ELASTIC_OUTPUTS))))
+    row[len(ELASTIC_OUTPUTS)] = strain_energy_kernel(q, starts, n_elastic, stiffness, rows, parameters, geometric)
+
+
 def elastic_outputs(model, chains, q) -> dict:
     """The per-sample outputs of the elastic motion at coordinates ``q``: each driven link's tip deflection,
     its norm ``tip_deflection{i}_m`` and its components along the global axes ``tip_deflection{i}_{x,y,z}_m``
@@ -1021,6 +1080,43 @@ class RobotPlant:
         out = dict(zip(ELASTIC_OUTPUTS, self._outputs[0].tolist()))
         out["strain_energy_J"] = strain_energy_kernel(self.state.q, *self._strain_energy_terms)
         return out
+
+    def compiled(self, period_s: float):
+        """The plant for the compiled closed loop (:class:`CompiledPlant`), advanced ``period_s`` (s) per control
+        period; None if the period is not a whole number of steps or the plant is not at t = 0.
+
+        Parameters
+        ----------
+        period_s : float
+            The control period (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+        >>> compiled = plant.compiled(2e-3)
+        >>> compiled.steps_per_period, compiled.output_names[-1]
+        (2, 'strain_energy_J')
+        """
+        h = self.stepper.h
+        steps = int(round(period_s / h))
+        if steps < 1 or abs(steps * h - period_s) > 1e-9 * period_s or self.state.t != 0.0:
+            return None
+        state, stepper = self.state, self.stepper
+        rows = np.zeros((0, self.model.n_coordinates)) if self._strain_rows is None else self._strain_rows
+        measure = (self.model.drive_indices.astype(np.int64), int(self.model.platform_slice.start),
+                   np.ascontiguousarray(rows, dtype=float))
+        outputs = (self._tip_disp, int(self.model.n_chain), self._axes, int(self.model.rotation_slice.start),
+                   *self._strain_energy_terms)
+
+        def finish(k_first, status):
+            if k_first is not None:
+                state.t = k_first * h
+                stepper.conclude(state, k_first, status)
+
+        return CompiledPlant(stepper.kernel_arguments(state), steps, h, self.model.n_coordinates, measure, outputs,
+                             ELASTIC_OUTPUTS + ("strain_energy_J",), finish)
 
     def snapshot(self) -> np.ndarray:
         """The coordinates q (for drawing the run).

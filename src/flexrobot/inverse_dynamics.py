@@ -252,6 +252,13 @@ def drive_dynamics_kernel(geo, lengths, limits, kd, n_chain, m_platform, gravity
 
 
 @njit(cache=True)
+def drive_torques_kernel(m_d, h_d, theta1_ddot, out):
+    """tau = M_d theta1_ddot + h_d (3,), N m, into ``out`` (:meth:`RigidModel.torques`; the compiled CTC law)."""
+    for r in range(3):
+        out[r] = (m_d[r, 0] * theta1_ddot[0] + m_d[r, 1] * theta1_ddot[1] + m_d[r, 2] * theta1_ddot[2]) + h_d[r]
+
+
+@njit(cache=True)
 def _drive_dynamics_batch(geo, lengths, limits, kd, n_chain, m_platform, gravity, theta1s, theta1_dots, start,
                           theta, a_inv, q, v, mass, force, m_x, h_x, vps, w, m_ds, h_ds, ps, status):
     """:func:`drive_dynamics_kernel` for every row k, each from the platform centre ``start``; ps[k]: the
@@ -364,6 +371,47 @@ class RigidModel:
         self._state_key, self._state_value = key, (m_d, h_d)
         return m_d, h_d
 
+    def compiled(self) -> tuple:
+        """The arguments of :func:`drive_dynamics_kernel` but the drive state, in its order, then the outputs
+        M_d, h_d: the model's own buffers and last platform centre (the compiled closed loop's CTC warm-starts
+        from it, as :meth:`drive_dynamics` does). After using them, :meth:`forget` the cached state.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> len(RigidModel(default_config()).compiled())
+        20
+        """
+        return (self._geo, self._lengths, self._limits, self._kd, *self._consts, self._p, *self._buffers,
+                np.zeros((3, 3)), np.zeros(3))
+
+    def forget(self) -> None:
+        """Drop the cached last state (its buffers were used elsewhere, :meth:`compiled`).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> RigidModel(default_config()).forget()
+        """
+        self._state_key = None
+
+    def refuse(self, theta1):
+        """After a failed forward kinematics at ``theta1`` in the compiled loop: restart the next one from the
+        workspace centre and raise the WorkspaceError of :meth:`drive_dynamics`.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> try:
+        ...     RigidModel(default_config()).refuse(np.array([3.0, 3.0, 3.0]))
+        ... except WorkspaceError as err:
+        ...     print(type(err).__name__)
+        WorkspaceError
+        """
+        self._p[:] = FK_START_M
+        self._state_key = None
+        self._refuse(np.asarray(theta1, dtype=float))
+
     def _refuse(self, theta1):
         """Raise the WorkspaceError that the Python kinematics give for drive angles ``theta1``."""
         p = self.kin.platform_position(theta1)
@@ -414,7 +462,9 @@ class RigidModel:
         array([-13.65, -10.76, -10.76])
         """
         m_d, h_d = self.drive_dynamics(theta1, theta1_dot)
-        return m_d @ np.asarray(theta1_ddot, dtype=float) + h_d
+        tau = np.empty(3)
+        drive_torques_kernel(m_d, h_d, np.asarray(theta1_ddot, dtype=float), tau)
+        return tau
 
     def drive_dynamics_batch(self, theta1, theta1_dot):
         """:meth:`drive_dynamics` for N samples.

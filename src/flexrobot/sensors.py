@@ -225,6 +225,47 @@ class Sensors:
                            None if strain is None else out[18:18 + n_strain],
                            None if strain is None else out[18 + n_strain:])
 
+    def compiled(self, times_s, n_strain: int):
+        """The sensors for the compiled closed loop: the reads at the plant's times ``times_s`` (s) with
+        ``n_strain`` gauges, as :func:`sensors_kernel`'s arguments.
+
+        Returns a tuple ``(arguments, finish)``: ``arguments`` = (mode, parameters, filter state, noise (n,
+        6 + n_strain): the generator's next draws in the order the reads take them, theta_d, theta_dot_d (n, 3),
+        P_d, P_dot_d (n, 3) (the encoders' error: theta_d, theta_dot_d again), J(P_d) (n, 3, 3)); the filter
+        state advances in place. ``finish(reads)`` after ``reads`` reads gives the unread draws back.
+
+        Parameters
+        ----------
+        times_s : ndarray (n,)
+            The reads' times (s).
+        n_strain : int
+            Strain gauges the plant tells.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> arguments, finish = Sensors(SensorModel(), 1e-3, reference).compiled(np.array([0.0, 1e-3]), 6)
+        >>> arguments[3].shape   # 3 + 3 + 6 draws per read
+        (2, 12)
+        """
+        if n_strain > _MAX_GAUGES:
+            raise FlexrobotError(f"sensors: {n_strain} strain gauges, at most {_MAX_GAUGES}")
+        times = np.asarray(times_s, dtype=float)
+        per_read = 6 + int(n_strain)
+        noise = self._draw(len(times) * per_read).reshape(len(times), per_read)
+        refs = [self._reference_at(t) for t in times]
+        tables = tuple(np.array([r[j] for r in refs]).reshape((len(times),) + shape)
+                       for j, shape in enumerate(((3,), (3,), (3,), (3,), (3, 3))))
+
+        def finish(reads):
+            self._next -= (len(times) - reads) * per_read
+
+        return (_MODES[self.measurement], self._parameters, self._state, noise) + tables, finish
+
     @property
     def _fusion(self):
         """The fused measurement's filter: (time of its last sample (s), delta_f (3,)), None before its first."""

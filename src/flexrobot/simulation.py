@@ -6,6 +6,22 @@ state, passes it through the sensors (:class:`~flexrobot.sensors.Sensors`), call
 measurement stamped t = k T, and holds the torque for exactly one period (zero-order hold) while the plant
 advances to (k + 1) T. :mod:`flexrobot.runs` builds the plant, the nominal model, the sensors and the
 controller of a run from its specification.
+
+Two loops run this, with the same numbers:
+
+* **compiled** (:func:`_loop_kernel`), when the plant, the sensors and the controller each offer a compiled
+  form (a ``compiled`` method that does not return None: :meth:`RobotPlant.compiled
+  <flexrobot.dynamics.RobotPlant.compiled>`, :meth:`Sensors.compiled <flexrobot.sensors.Sensors.compiled>`, the
+  registry laws of :mod:`flexrobot.control.compiled`: pid, pid-ff, pid-tuned, feedforward, ctc, smc, smc-bl, the
+  asmnn family). One numba function runs :data:`CHUNK_PERIODS` control periods per call: the plant's measurement,
+  the sensors' kernel, the controller's kernel, the log into preallocated arrays, the envelope's check, the plant's
+  compiled steps. Between calls the progress bar moves and a pending SIGINT / SIGTERM stops the run; a divergence
+  (a non-finite torque, the envelope, a failed step) stops it at its period with the partial results, as below.
+* **Python** (:func:`_loop`), for everything else: a user's own controller or plant (through the same
+  protocols, at Python speed), the Exudyn plant, the vibration blocks (asmnn-plus, smc-id, ...), a controller
+  that logs outputs of its own.
+
+The results' ``info["loop"]`` says which one ran.
 """
 
 from __future__ import annotations
@@ -16,13 +32,21 @@ from operator import itemgetter
 from typing import Callable, Protocol
 
 import numpy as np
+from numba import njit
 from threadpoolctl import threadpool_limits
 
-from .dynamics import _progress
+from . import interrupt
+from .control.compiled import law_kernel
+from .dynamics import _progress, plant_measure_kernel, plant_outputs_kernel
 from .envelope import Envelope
 from .errors import FlexrobotError, SimulationError
 from .results import STATES_EVERY_S, Results
-from .sensors import Measurement, Sensors
+from .sensors import Measurement, Sensors, sensors_kernel
+from .stepper import advance_held
+
+#: control periods per call of the compiled loop: between calls the progress bar moves and a pending SIGINT /
+#: SIGTERM stops the run
+CHUNK_PERIODS = 250
 
 
 class Plant(Protocol):
@@ -233,23 +257,33 @@ def closed_loop(plant: Plant, controller, sensors: Sensors, trajectory, t_end_s:
     n = int(round(t_end_s / period))
     log = {"t": [], "tau": [], "p": [], "pd": [], "out": [], "snap_t": [], "snap": []}
     bar = _progress(n, progress, getattr(controller, "name", "closed loop"))
+    compiled = _compiled_parts(plant, controller, sensors, n, period)
 
     def results(status_text):
-        tau = np.array(log["tau"]).reshape(-1, 3)
-        res = Results(np.array(log["t"]), tau, np.array(log["p"]).reshape(-1, 3), np.array(log["pd"]).reshape(-1, 3),
+        if compiled is None:
+            arrays = (np.array(log["t"]), np.array(log["tau"]).reshape(-1, 3), np.array(log["p"]).reshape(-1, 3),
+                      np.array(log["pd"]).reshape(-1, 3), _columns(log["out"]), log["snap_t"], log["snap"])
+        else:
+            arrays = compiled.log.arrays()
+        t, tau, p, pd, columns, snap_t, snap = arrays
+        res = Results(t, tau, p, pd,
                       info={**(info or {}), "controller": getattr(controller, "name", type(controller).__name__),
                             "measurement": controller.measurement, "control_rate_hz": float(controller.control_rate_hz),
-                            "wall_s": time.perf_counter() - wall0, "status": status_text})
-        res.extra.update(_columns(log["out"]))
+                            "wall_s": time.perf_counter() - wall0, "status": status_text,
+                            "loop": "python" if compiled is None else "compiled"})
+        res.extra.update(columns)
         described = plant.description()
-        if log["snap"] and described is not None:
-            res.states = {"t_s": np.array(log["snap_t"]), "q": np.array(log["snap"]), "rigid": described["rigid"]}
+        if len(snap) and described is not None:
+            res.states = {"t_s": np.array(snap_t), "q": np.array(snap), "rigid": described["rigid"]}
             res.config_toml = described["config_toml"]
         return res
 
     try:
         with threadpool_limits(limits=1, user_api="blas"):  # small matrices: BLAS threads only slow each step
-            _loop(plant, controller, sensors, trajectory, n, period, disturbance, envelope, log, bar)
+            if compiled is None:
+                _loop(plant, controller, sensors, trajectory, n, period, disturbance, envelope, log, bar)
+            else:
+                compiled.run(trajectory, disturbance, envelope, bar)
     except SimulationError as err:
         err.partial = results(f"{err.status}: {err}")
         raise
@@ -295,3 +329,183 @@ def _loop(plant, controller, sensors, trajectory, n, period, disturbance, envelo
                 log["snap"].append(q)
         plant.advance((k + 1) * period, tau if disturbance is None else tau + disturbance(t))
         bar.update(1)
+
+
+# -- the compiled loop -------------------------------------------------------------------------------------------
+
+#: why the compiled loop stopped
+_OK, _LAW_FAILED, _NONFINITE_TORQUE, _OUTSIDE, _STEP_FAILED = range(5)
+
+
+def _compiled_parts(plant, controller, sensors, n, period):
+    """The compiled loop of this run (:class:`_CompiledLoop`) if the plant, the sensors and the controller each
+    offer a compiled form (``compiled``, not None) and the controller logs nothing of its own (``outputs``);
+    else None (the Python loop)."""
+    if getattr(controller, "outputs", None) is not None:
+        return None
+    offers = [getattr(x, "compiled", None) for x in (plant, sensors, controller)]
+    if any(offer is None for offer in offers):
+        return None
+    compiled_plant = offers[0](period)
+    if compiled_plant is None:
+        return None
+    times = period * np.arange(n)
+    law = offers[2](times)
+    if law is None:
+        return None
+    plant_times = (compiled_plant.steps_per_period * np.arange(n)) * compiled_plant.step_s
+    n_strain = compiled_plant.measure[2].shape[0]
+    sensor_args, sensors_finish = offers[1](plant_times, n_strain)
+    return _CompiledLoop(compiled_plant, sensor_args, sensors_finish, law, times, plant_times, period)
+
+
+class _Log:
+    """The compiled loop's preallocated log and how much of it is written."""
+
+    def __init__(self, n, n_out, n_snap, n_q):
+        self.t, self.tau, self.p, self.pd = np.zeros(n), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+        self.out, self.snap = np.zeros((n, n_out)), np.zeros((n_snap, n_q))
+        self.rows, self.snaps, self.names, self.snap_t = 0, 0, (), np.zeros(0)
+
+    def arrays(self):
+        r = self.rows
+        columns = {name: self.out[:r, j].copy() for j, name in enumerate(self.names)}
+        return (self.t[:r].copy(), self.tau[:r].copy(), self.p[:r].copy(), self.pd[:r].copy(), columns,
+                self.snap_t[:self.snaps], self.snap[:self.snaps])
+
+
+class _CompiledLoop:
+    """One run of :func:`_loop_kernel` in chunks of :data:`CHUNK_PERIODS`, and what it leaves behind."""
+
+    def __init__(self, plant, sensor_args, sensors_finish, law, times, plant_times, period):
+        self.plant, self.sensor_args, self.sensors_finish, self.law = plant, sensor_args, sensors_finish, law
+        self.times, self.plant_times, self.period = times, plant_times, period
+        n = len(times)
+        self.snapshot_every = max(1, int(round(STATES_EVERY_S / period)))
+        self.log = _Log(n, len(plant.output_names), (n + self.snapshot_every - 1) // self.snapshot_every,
+                        plant.n_coordinates)
+        self.log.names = plant.output_names
+        self.log.snap_t = plant_times[::self.snapshot_every]
+
+    def run(self, trajectory, disturbance, envelope, bar):
+        """All periods, chunk by chunk; raises what the Python loop raises, the log kept up to there."""
+        n, log, plant, law = len(self.times), self.log, self.plant, self.law
+        log.pd[:] = np.array([trajectory.position(t) for t in self.plant_times]).reshape(-1, 3)
+        dist = (np.zeros((0, 3)) if disturbance is None else
+                np.array([np.asarray(disturbance(t), dtype=float) for t in self.times]).reshape(-1, 3))
+        names = plant.output_names
+        tips = np.array([names.index(f"tip_deflection{i}_m") for i in (1, 2, 3)] if "tip_deflection1_m" in names
+                        else [], dtype=np.int64)
+        strain = names.index("strain_energy_J") if "strain_energy_J" in names else -1
+        c = envelope.config
+        limits = np.array([c.max_drive_torque_Nm, c.max_platform_error_m, c.max_tip_deflection_m,
+                           c.max_strain_energy_J], dtype=float)
+        steps, h = plant.steps_per_period, plant.step_s
+        result = np.zeros(len(_RESULT), dtype=np.int64)
+        result[_R_LAST_ADVANCE] = -1
+        theta = np.zeros(3)  # the measured drive angles where the law failed
+        k = 0
+        try:
+            while k < n:
+                interrupt.poll()
+                stop = min(n, k + CHUNK_PERIODS)
+                _loop_kernel(k, stop, self.period, steps, h, plant.step, plant.measure, plant.outputs,
+                             self.sensor_args, law.code, law.tables, law.params, law.state, law.nominal, dist,
+                             log.pd, limits, int(envelope.every), int(envelope._calls), tips, strain,
+                             self.snapshot_every, log.t, log.tau, log.p, log.out, log.snap, theta, result)
+                status, reached = int(result[_R_STATUS]), int(result[_R_PERIOD])
+                log.rows, log.snaps = int(result[_R_ROWS]), int(result[_R_SNAPS])
+                envelope._calls += (reached - k) + (status in (_OUTSIDE, _STEP_FAILED))
+                bar.update(reached - k)
+                if status == _LAW_FAILED:
+                    law.refuse(theta)
+                if status == _NONFINITE_TORQUE:
+                    raise SimulationError(f"t = {self.times[reached]:.6g} s: the controller returned a non-finite "
+                                          f"torque {log.tau[reached]}")
+                if status == _OUTSIDE:
+                    row = log.out[reached]
+                    envelope._check(self.times[reached], log.tau[reached], log.p[reached], log.pd[reached],
+                                    row[tips] if len(tips) else None, row[strain] if strain >= 0 else None)
+                    raise SimulationError(f"t = {self.times[reached]:.6g} s: outside the envelope")
+                if status == _STEP_FAILED:
+                    break  # the plant's finish raises the stepper's error
+                k = stop
+        finally:
+            calls = int(result[_R_CALLS])
+            self.sensors_finish(calls)
+            law.finish(calls, self.times)
+            last = int(result[_R_LAST_ADVANCE])
+            plant.finish(None if last < 0 else last * steps, int(result[_R_STEP_STATUS]))
+
+
+#: the compiled loop's result array: status, the period reached (stopped at), rows and snapshots logged,
+#: controller calls, the last period whose plant step was started, that step's status
+_RESULT = ("status", "period", "rows", "snaps", "calls", "last_advance", "step_status")
+_R_STATUS, _R_PERIOD, _R_ROWS, _R_SNAPS, _R_CALLS, _R_LAST_ADVANCE, _R_STEP_STATUS = range(len(_RESULT))
+
+
+@njit(cache=True)
+def _loop_kernel(k_start, k_stop, period, steps, h, step, measure, outputs, sensor_args, code, tables, params, state,
+                 nominal, disturbance, pd, limits, envelope_every, envelope_calls, tips, strain_col, snapshot_every,
+                 log_t, log_tau, log_p, log_out, log_snap, theta_failed, result):
+    """Control periods k_start .. k_stop - 1 of the closed loop, in the order of :func:`_loop`: the plant's
+    measurement at t_k (plant time k steps h), the sensors' read, the controller's law at k T (``law_kernel``),
+    the log (t, tau, P, the plant's outputs; P_d given), the envelope's check every ``envelope_every`` calls,
+    the snapshot every ``snapshot_every`` periods, the plant's steps over the period with the torque (plus the
+    disturbance's row k) held. ``result`` (:data:`_RESULT`) tells where and why it stopped."""
+    drive_index, platform_start, strain_rows = measure
+    mode, parameters, filters, noise, theta_d, theta_dot_d, p_d, p_dot_d, jac = sensor_args
+    q, v = step[6], step[7]
+    n_strain = strain_rows.shape[0]
+    true = np.empty(12 + n_strain)
+    tau = np.empty(3)
+    held = np.empty((1, 3))
+    result[_R_STATUS] = _OK
+    for k in range(k_start, k_stop):
+        result[_R_PERIOD] = k
+        t_plant = (k * steps) * h
+        t = k * period
+        dt = 0.0 if k == 0 else t - (k - 1) * period
+        plant_measure_kernel(q, v, drive_index, platform_start, strain_rows, true)
+        meas = sensors_kernel(mode, t_plant, true[0:3], true[3:6], true[6:9], true[9:12], true[12:], noise[k],
+                              theta_d[k], theta_dot_d[k], p_d[k], p_dot_d[k], jac[k], parameters, filters)
+        status = law_kernel(code, k, t, dt, meas, tables, params, state, nominal, tau)
+        result[_R_CALLS] = k + 1
+        if status != 0:
+            theta_failed[:] = meas[0:3]
+            result[_R_STATUS] = _LAW_FAILED
+            return
+        if not (np.isfinite(tau[0]) and np.isfinite(tau[1]) and np.isfinite(tau[2])):
+            log_tau[k] = tau
+            result[_R_STATUS] = _NONFINITE_TORQUE
+            return
+        log_t[k] = t_plant
+        log_tau[k] = tau
+        log_p[k] = true[6:9]
+        plant_outputs_kernel(q, outputs, log_out[k])
+        result[_R_ROWS] = k + 1
+        if (envelope_calls + k - k_start) % envelope_every == 0:
+            outside = not max(abs(tau[0]), abs(tau[1]), abs(tau[2])) <= limits[0]
+            e2 = 0.0
+            for i in range(3):
+                e2 += (true[6 + i] - pd[k, i]) ** 2
+            outside = outside or not np.sqrt(e2) <= limits[1]
+            for col in tips:
+                outside = outside or not log_out[k, col] <= limits[2]
+            if strain_col >= 0:
+                outside = outside or not log_out[k, strain_col] <= limits[3]
+            if outside:
+                result[_R_STATUS] = _OUTSIDE
+                return
+        if k % snapshot_every == 0:
+            log_snap[k // snapshot_every] = q
+            result[_R_SNAPS] = k // snapshot_every + 1
+        for i in range(3):
+            held[0, i] = tau[i] + disturbance[k, i] if disturbance.shape[0] > 0 else tau[i]
+        result[_R_LAST_ADVANCE] = k
+        step_status = advance_held(step, k * steps, held, steps)
+        if step_status != 0:
+            result[_R_STEP_STATUS] = step_status
+            result[_R_STATUS] = _STEP_FAILED
+            return
+    result[_R_PERIOD] = k_stop

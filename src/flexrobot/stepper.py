@@ -360,6 +360,20 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
 
 
 @njit(cache=True)
+def advance_held(args, k_first, tau_tab, n_steps):
+    """:func:`_advance` of ``n_steps`` steps from grid step ``k_first`` with the torques ``tau_tab`` (1, 3) held,
+    no log; ``args``: :meth:`Stepper.kernel_arguments` (the compiled closed loop's plant step)."""
+    (kd, drive, drive_index, coef, tol, max_iter, q, v, acc, a, lam, mass, force, phi, phi_q, scalars, tk, tc,
+     bounds, heads, ee_ptr, ee_col, hf, hw, hprev, touch, wt, sf, u_ptr, u_col, lu, piv, flags, q1, v1, acc1, lam1,
+     sol, last, log_q, log_lam, counters, axial, axial_now, refresh_tol) = args
+    counters[2] = 0
+    return _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_iter, q, v, acc, a, lam, mass,
+                    force, phi, phi_q, scalars, tk, tc, bounds, heads, ee_ptr, ee_col, hf, hw, hprev, touch, wt, sf,
+                    u_ptr, u_col, lu, piv, flags, q1, v1, acc1, lam1, sol, last, 0, log_q, log_lam, counters, axial,
+                    axial_now, refresh_tol)
+
+
+@njit(cache=True)
 def constraint_errors(kd, qs, out):
     """out[k] = max |Phi(qs[k])| (m, rad) of the closure, for each row of ``qs`` (the kernel's constraint
     pass only)."""
@@ -536,7 +550,56 @@ class Stepper:
                           self._hprev, self._touch, self._wt, self._sf, self._u_ptr, self._u_col,
                           self._lu, self._piv, self._flags, q1, v1, acc1, lam1, sol, self._last,
                           int(every), log_q, log_lam, c, self._axial, self._axial_now, self._refresh_tol)
-        done = int(c[2])
+        return self.conclude(state, k_first, status)
+
+    def kernel_arguments(self, state: IntegratorState) -> tuple:
+        """The arguments of :func:`advance_held` for ``state`` (its arrays, the stepper's workspace), torques
+        held, no log; after the compiled calls, :meth:`conclude`.
+
+        Parameters
+        ----------
+        state : IntegratorState
+            The state, from :meth:`state_arrays` (advanced in place).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.dynamics import RobotPlant
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+        >>> len(plant.stepper.kernel_arguments(plant.state))
+        45
+        """
+        q1, v1, acc1, lam1, sol = self._work
+        log_q, log_lam = self._no_log
+        return (self._kd, self._drive, self._drive_index, self._coef, self.tol, self.max_iter, state.q, state.v,
+                state.acc, state.a, state.lam, self._mass, self._force, self._phi, self._phi_q, self._scalars,
+                self._tk, self._tc, self._bounds, self._heads, self._ee_ptr, self._ee_col, self._hf, self._hw,
+                self._hprev, self._touch, self._wt, self._sf, self._u_ptr, self._u_col, self._lu, self._piv,
+                self._flags, q1, v1, acc1, lam1, sol, self._last, log_q, log_lam, self._counters, self._axial,
+                self._axial_now, self._refresh_tol)
+
+    def conclude(self, state: IntegratorState, k_first: int, status: int) -> IntegratorState:
+        """After a compiled call from grid step ``k_first`` that returned ``status`` (its steps done in the
+        counters): ``state.t`` at the last converged step; SimulationError naming the time if a step failed.
+
+        Parameters
+        ----------
+        state : IntegratorState
+            The state advanced.
+        k_first : int
+            The call's first grid step.
+        status : int
+            What the call returned.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.dynamics import RobotPlant
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+        >>> plant.stepper.conclude(plant.state, 0, 0).t   # nothing done
+        0.0
+        """
+        done = int(self._counters[2])
         t_fail = state.t + (done + 1) * self.h
         state.t = (k_first + done) * self.h
         if status == _OK:

@@ -445,6 +445,66 @@ class ASMNN(SlidingModeController):
         self._have_w_dot = self._have_w_dot or self.use_network
         return tau_d
 
+    def compiled(self, times_s):
+        """The compiled law (:mod:`flexrobot.control.compiled`) at the control instants ``times_s`` (s): the
+        sliding law's tables and the network's trajectory inputs, the weights and W_dot in :attr:`weights` and
+        its W_dot array (updated in place); with ``record`` the log is rebuilt after the run. None with
+        ``inertia="measured"`` or for a subclass with another law (e.g. ``ASMNNPlus``).
+
+        Parameters
+        ----------
+        times_s : ndarray (n,)
+            The control instants (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> law = ASMNN(reference, RigidModel(default_config())).compiled(np.array([0.0, 0.001]))
+        >>> law.tables[4][0]   # the network's trajectory input: P_d (m)
+        array([ 0.1,  0. , -0.7])
+        """
+        from .compiled import F_BY_AXIS, F_NETWORK, F_RECORD, F_USE_NETWORK, own_law
+        from .sliding_mode import _SLIDING_METHODS
+
+        if not (own_law(self, ASMNN, ("torque", "compensation", "_network"))
+                and own_law(self, SlidingModeController, tuple(m for m in _SLIDING_METHODS
+                                                                if m not in ("torque", "compensation")))):
+            return None
+        times = np.asarray(times_s, dtype=float)
+        if self.trajectory_input == "position":
+            p_d = np.array([self.reference.task(t)[0] for t in times]).reshape(-1, 3)
+            desired = (p_d, p_d, p_d)
+        else:
+            get = self.reference.joint if self.trajectory_input == "drive" else self.reference.task
+            rows = [get(t) for t in times]
+            desired = tuple(np.array([r[j] for r in rows]).reshape(-1, 3) for j in range(3))
+        flags = [F_NETWORK] + ([F_USE_NETWORK] if self.use_network else []) + (
+            [F_BY_AXIS] if self.trajectory_input != "position" else []) + ([F_RECORD] if self.record else [])
+        net = self.network
+
+        def finish(calls, times_run, law):
+            self._have_w_dot = bool(law.state[5][0])
+            if self.record:
+                rows = law.state[6]
+                self.log.extend({"t_s": float(times_run[k]), "x": rows[k, :15].reshape(3, 5).copy(),
+                                 "tau_Nm": rows[k, 15:18].copy(), "theta1_rad": rows[k, 18:21].copy(),
+                                 "theta1_dot_rad_s": rows[k, 21:24].copy()} for k in range(calls))
+
+        law = self._compiled_sliding(
+            times, extra_finish=finish, desired=desired, flags=flags,
+            floats=(self.gamma, self.leakage, self._w_max, self._clip),
+            network=(self.input_offset, self.input_scale, net.centers, net.widths), weights=self.weights,
+            w_dot=self._w_dot, x=self._x, h=self._h, record=self.record)
+        if law is not None:
+            law.state[5][0] = int(self._have_w_dot)
+        return law
+
     def torque(self, t_s: float, measurement) -> np.ndarray:
         """Drive torques (3,), N m: tau_0 + tau_f + tau_d (recorded if ``record``).
 

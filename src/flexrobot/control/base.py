@@ -412,6 +412,32 @@ class Controller:
         """
         raise NotImplementedError
 
+    def compiled(self, times_s):
+        """The law for the compiled closed loop at the control instants ``times_s`` (s), or None: the base class
+        has none (a subclass's law that :mod:`flexrobot.control.compiled` reproduces returns its
+        :class:`~flexrobot.control.compiled.CompiledLaw`; a controller without one runs on the Python loop).
+
+        Parameters
+        ----------
+        times_s : ndarray (n,)
+            The run's control instants k T (s).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> Controller(Reference(Kinematics(default_config()), paper_circle())).compiled(np.zeros(3)) is None
+        True
+        """
+        return None
+
+    def _finish_compiled(self, calls: int, times_s) -> None:
+        """After ``calls`` calls of the compiled law at ``times_s``: the time of the last one (as :meth:`_elapsed_s`
+        would have kept it)."""
+        if calls:
+            self._t_prev_s = float(times_s[calls - 1])
+
     def _elapsed_s(self, t_s: float) -> float:
         """Time since the previous call (0 at the first call) and remember ``t_s``."""
         dt = 0.0 if self._t_prev_s is None else float(t_s) - self._t_prev_s

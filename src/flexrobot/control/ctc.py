@@ -100,3 +100,43 @@ class ComputedTorqueController(Controller):
         theta = measurement.theta1_rad
         theta_dot = measurement.theta1_dot_rad_s
         return np.asarray(self.model.torques(theta, theta_dot, a), dtype=float)
+
+    def compiled(self, times_s):
+        """The compiled law (:mod:`flexrobot.control.compiled`): the nominal model's kernel (its forward
+        kinematics warm-started from the model's last platform centre, as :meth:`torque` does) and
+        theta_d_ddot at each control instant ``times_s`` (s); None if the nominal model has no compiled form
+        (a user's own) or a subclass has another :meth:`torque`.
+
+        Parameters
+        ----------
+        times_s : ndarray (n,)
+            The control instants (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> law = ComputedTorqueController(reference, RigidModel(default_config())).compiled(np.array([0.0]))
+        >>> law.params[0][:2, 0]   # K_p (1/s^2), K_d (1/s)
+        array([15000.,   185.])
+        """
+        from .compiled import LAW_CTC, compiled_law, own_law
+
+        nominal = getattr(self.model, "compiled", None)
+        if (nominal is None or not all(hasattr(self.model, m) for m in ("refuse", "forget"))
+                or not own_law(self, ComputedTorqueController, ("torque",))):
+            return None
+        times = np.asarray(times_s, dtype=float)
+        acc = np.array([self.reference.joint(t)[2] for t in times])
+
+        def finish(calls, times_run):
+            self._finish_compiled(calls, times_run)
+            self.model.forget()
+
+        return compiled_law(LAW_CTC, len(times), finish, acc=acc, gains=(self.kp, self.kd), nominal=nominal(),
+                            refuse=self.model.refuse)

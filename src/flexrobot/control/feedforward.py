@@ -244,6 +244,33 @@ class Tau0Table:
         for i, k in enumerate(ks):
             self._values[k], self._inertia[k] = tau[i], inertia[i]
 
+    def at(self, times_s):
+        """tau_0 (n, 3), N m, and M0(theta_d) (n, 3, 3), kg m^2, at each of ``times_s`` (s): the values of
+        :meth:`__call__` and :meth:`inertia` (for the compiled closed loop's tables).
+
+        Parameters
+        ----------
+        times_s : array_like (n,)
+            Times (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> table = Tau0Table(Reference(Kinematics(default_config()), paper_circle()), RigidModel(default_config()))
+        >>> tau, inertia = table.at([0.0, 0.0015])
+        >>> bool(np.array_equal(tau[1], table(0.0015))), inertia.shape
+        (True, (2, 3, 3))
+        """
+        times = np.asarray(times_s, dtype=float).ravel()
+        tau = np.array([self(t) for t in times]).reshape(-1, 3)
+        inertia = np.array([self.inertia(t) for t in times]).reshape(-1, 3, 3)
+        return tau, inertia
+
     def __call__(self, t_s: float) -> np.ndarray:
         """tau_0 (3,), N m, at ``t_s`` (linear interpolation on the grid)."""
         x = max(float(t_s), 0.0) / self.dt_s
@@ -320,6 +347,37 @@ class FeedforwardController(Controller):
         True
         """
         return self.tau0(t_s)
+
+
+    def compiled(self, times_s):
+        """The compiled law (:mod:`flexrobot.control.compiled`): the PID law with zero gains on the tau_0 table
+        (-0 e + tau_0 = tau_0 exactly); None for a subclass with another :meth:`torque`.
+
+        Parameters
+        ----------
+        times_s : ndarray (n,)
+            The control instants (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> law = FeedforwardController(reference, RigidModel(default_config())).compiled(np.array([0.0]))
+        >>> law.tables[0].round(2)   # N m
+        array([[-13.6 , -11.57, -11.57]])
+        """
+        from .compiled import F_FEEDFORWARD, LAW_PID, compiled_law, own_law
+
+        if not own_law(self, FeedforwardController, ("torque",)):
+            return None
+        times = np.asarray(times_s, dtype=float)
+        return compiled_law(LAW_PID, len(times), lambda calls, times_run: None, tau0=self.tau0.at(times)[0],
+                            gains=np.zeros((3, 3)), flags=[F_FEEDFORWARD])
 
 
 def make_tau0(reference, model, tau0, tau0_dt_s: float, who: str):

@@ -259,6 +259,39 @@ class PIDController(Controller):
         return tau + self.tau0(t_s) if self.tau0 is not None else tau
 
 
+    def compiled(self, times_s):
+        """The compiled law (:mod:`flexrobot.control.compiled`) at the control instants ``times_s`` (s): the
+        integral in :attr:`integral_rad_s`, the tau_0 table and, in task space, g = J^-1 at each instant; None
+        for a subclass with another :meth:`torque`.
+
+        Parameters
+        ----------
+        times_s : ndarray (n,)
+            The control instants (s).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> law = PIDController(Reference(Kinematics(default_config()), paper_circle())).compiled(np.zeros(2))
+        >>> law.params[0][0]   # K_P (N m/rad)
+        array([100., 150., 100.])
+        """
+        from .compiled import F_FEEDFORWARD, F_TASK, LAW_PID, compiled_law, own_law
+
+        if not own_law(self, PIDController, ("torque",)):
+            return None
+        times = np.asarray(times_s, dtype=float)
+        task = self.gain_space == "task"
+        g = np.linalg.inv(np.array([self.reference.drive_jacobian(t) for t in times])) if task and len(times) else None
+        flags = ([F_TASK] if task else []) + ([F_FEEDFORWARD] if self.tau0 is not None else [])
+        return compiled_law(LAW_PID, len(times), self._finish_compiled,
+                            tau0=None if self.tau0 is None else self.tau0.at(times)[0], g=g,
+                            gains=(self.kp, self.ki, self.kd), flags=flags, vector=self.integral_rad_s)
+
+
 def pid_gains_from_bandwidth(inertia_kg_m2, bandwidth_hz: float) -> dict:
     """PID gains that put the three closed-loop poles of each drive at -omega (omega = 2 pi f).
 

@@ -26,6 +26,9 @@ from ..errors import FlexrobotError
 from .base import Controller, gain_scalar, gain_vector, require_model
 from .feedforward import make_tau0
 
+#: the methods whose law the compiled sliding law reproduces
+_SLIDING_METHODS = ("torque", "sliding_torque", "nominal_inertia", "compensation")
+
 #: Default sliding-surface slope c (1/s) and reaching gains k1 (rad/s^2), k2 (1/s), tuned for the paper
 #: robot (docs/control.md, "Tuning"): the collocated damping M0 (c + k2) ~ 0.7 x 185 = 130 N m s/rad is a
 #: third of the measured discrete-time limit (about 400 N m s/rad: 1 kHz, 200 Hz rate filter, the drive's
@@ -329,3 +332,53 @@ class SlidingModeController(Controller):
         self.last_s = s
         theta = measurement.theta1_rad
         return self.tau0(t_s) + self.sliding_torque(theta, e_dot, s, t_s) + self.compensation(t_s, dt, e, e_dot, s)
+
+    def compiled(self, times_s):
+        """The compiled law (:mod:`flexrobot.control.compiled`) at the control instants ``times_s`` (s): the
+        tau_0 and M0(theta_d) tables; None with ``inertia="measured"`` or for a subclass with another law.
+
+        Parameters
+        ----------
+        times_s : ndarray (n,)
+            The control instants (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> law = SlidingModeController(reference, RigidModel(default_config())).compiled(np.array([0.0]))
+        >>> law.params[1][:3]   # k1 (rad/s^2), k2 (1/s), no boundary layer
+        array([ 3., 95., -1.])
+        """
+        from .compiled import own_law
+
+        if not own_law(self, SlidingModeController, _SLIDING_METHODS):
+            return None
+        return self._compiled_sliding(np.asarray(times_s, dtype=float))
+
+    def _compiled_sliding(self, times, extra_finish=None, **network):
+        """The sliding law's :class:`~flexrobot.control.compiled.CompiledLaw` (``network``: the ASMNN's slots and
+        the floats after k1, k2, phi; ``extra_finish(calls, times_s, law)``: its write-back), or None where it is
+        not compiled (``inertia="measured"``)."""
+        from .compiled import LAW_SLIDING, compiled_law
+
+        if self.inertia != "desired":
+            return None
+        tau0, inertia = self.tau0.at(times)
+        law = None
+
+        def finish(calls, times_run):
+            self._finish_compiled(calls, times_run)
+            self.last_s = law.state[0].copy()
+            if extra_finish is not None:
+                extra_finish(calls, times_run, law)
+
+        floats = (self.k1, self.k2, self._boundary_layer) + tuple(network.pop("floats", ()))
+        law = compiled_law(LAW_SLIDING, len(times), finish, tau0=tau0, inertia=inertia, gains=(self.c,),
+                           floats=floats, vector=np.array(self.last_s, dtype=float), **network)
+        return law

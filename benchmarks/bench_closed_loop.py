@@ -2,14 +2,22 @@
 
 For each controller (default ``ctc`` and ``asmnn``) on the default case of ``flexrobot simulate`` (flexible
 plant, 4 beam elements, unloaded, paper circle, 1 kHz control, h = 1 ms): the set-up (building the run:
-reference and tau_0 tables, pretraining for asmnn), the test run's real-time factor (simulated s per CPU s and
-per wall s), and its cost per control period split into controller, plant (advance, measure, outputs) and
-sensors, timed by wrapping those methods (the wrappers' own cost, ~1 us per call, is in "loop rest"); before
-them the nominal model's cost per sample in a batch and one call per sample; last the whole command
-``flexrobot simulate --controller asmnn --t-end 3.5`` as a subprocess (numba cache warm). Prints figures,
-asserts nothing. BLAS on one thread.
+reference and tau_0 tables, pretraining for asmnn), then the same test run on the two loops of
+:mod:`flexrobot.simulation`, ``--repeat`` times each, alternating, medians of CPU and wall time:
 
-    python benchmarks/bench_closed_loop.py [--t-end 3.5] [--controllers ctc asmnn] [--no-command]
+* the **compiled** loop (what ``Run.run`` takes for these controllers): split into the tables it builds
+  before the run (``_compiled_parts``: the reference, tau_0, M0 and noise tables), the compiled kernel
+  (``_loop_kernel``: plant steps, sensors, law, log, envelope) and the rest (P_d, the plant's reset and the
+  reference's batch before the run, the results and their figures after it);
+* the **Python** loop (forced by ``simulation._compiled_parts`` returning None), split per control period into
+  controller, plant (advance, measure, outputs) and sensors, timed by wrapping those methods (the wrappers'
+  own cost, ~1 us per call, is in "loop rest").
+
+The two runs' results are compared (max |tau difference|, max |P difference|). Before them the nominal model's
+cost per sample in a batch and one call per sample; last the whole command ``flexrobot simulate --controller
+asmnn --t-end 3.5`` as a subprocess (numba cache warm). Prints figures, asserts nothing. BLAS on one thread.
+
+    python benchmarks/bench_closed_loop.py [--t-end 3.5] [--controllers ctc asmnn] [--repeat 3] [--no-command]
 """
 
 import argparse
@@ -23,7 +31,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
+import numpy as np  # noqa: E402
+
 from flexrobot import sensors as sensors_module  # noqa: E402
+from flexrobot import simulation  # noqa: E402
 from flexrobot.runs import Run, RunSpec  # noqa: E402
 
 
@@ -44,23 +55,55 @@ class Clock:
         return timed
 
 
-def one(controller, t_end_s):
+def python_run(run, clock):
+    """The test run on the Python loop, its methods wrapped by ``clock``."""
+    plant, controller = run.plant, run.controller
+    saved = {name: getattr(plant, name) for name in ("advance", "measure", "outputs")}
+    for name, method in saved.items():
+        setattr(plant, name, clock.wrap(f"plant.{name}", method))
+    controller.torque = clock.wrap("controller.torque", controller.torque)
+    read, parts = sensors_module.Sensors.read, simulation._compiled_parts
+    sensors_module.Sensors.read = clock.wrap("sensors.read", read)
+    simulation._compiled_parts = lambda *args: None
+    try:
+        return run.run()
+    finally:
+        sensors_module.Sensors.read, simulation._compiled_parts = read, parts
+        for name in saved:
+            delattr(plant, name)
+        del controller.torque
+
+
+def compiled_run(run, clock):
+    """The test run on the compiled loop, its tables and its kernel timed by ``clock``."""
+    parts, kernel = simulation._compiled_parts, simulation._loop_kernel
+    simulation._compiled_parts = clock.wrap("tables (_compiled_parts)", parts)
+    simulation._loop_kernel = clock.wrap("kernel (_loop_kernel)", kernel)
+    try:
+        return run.run()
+    finally:
+        simulation._compiled_parts, simulation._loop_kernel = parts, kernel
+
+
+def one(controller, t_end_s, repeat=3, quiet=False):
     spec = RunSpec(controller=controller, t_end_s=t_end_s)
     c0, w0 = time.process_time(), time.perf_counter()
     run = Run(spec)
     setup_cpu, setup_wall = time.process_time() - c0, time.perf_counter() - w0
-    clock = Clock()
-    for name in ("advance", "measure", "outputs"):
-        setattr(run.plant, name, clock.wrap(f"plant.{name}", getattr(run.plant, name)))
-    run.controller.torque = clock.wrap("controller.torque", run.controller.torque)
-    read = sensors_module.Sensors.read
-    sensors_module.Sensors.read = clock.wrap("sensors.read", read)
-    try:
-        c0, w0 = time.process_time(), time.perf_counter()
-        res = run.run()
-        cpu, wall = time.process_time() - c0, time.perf_counter() - w0
-    finally:
-        sensors_module.Sensors.read = read
+    timings = {"compiled": [], "python": []}
+    results = {}
+    for _ in range(repeat):
+        for path, runner in (("compiled", compiled_run), ("python", python_run)):
+            clock = Clock()
+            it0 = run.plant.stepper.iterations if hasattr(run.plant, "stepper") else 0
+            c0, w0 = time.process_time(), time.perf_counter()
+            res = runner(run, clock)
+            timings[path].append((time.process_time() - c0, time.perf_counter() - w0, clock))
+            results[path] = res
+            assert res.info["loop"] == path, res.info["loop"]
+    if quiet:
+        return results
+    res = results["compiled"]
     n = len(res.t_s)
     summary = res.summary()
     dev = ", ".join(f"{a} {summary['max_dev_mm'][a]:.6f}" for a in "xyz")
@@ -68,20 +111,30 @@ def one(controller, t_end_s):
     stepper = getattr(run.plant, "stepper", None)
     newton = "" if stepper is None else (f"; plant: {stepper.iterations / max(1, n):.2f} Newton iterations and "
                                          f"{stepper.factorizations / max(1, n):.3f} factorisations per step")
+    same_tau = float(np.abs(results["compiled"].tau_Nm - results["python"].tau_Nm).max())
+    same_p = float(np.abs(results["compiled"].p_m - results["python"].p_m).max())
     print(f"\n{controller}: {t_end_s:g} s, {n} control periods, status {res.info['status']}{newton}")
     print(f"  max |p - p_d| (mm): {dev}; RMS torque (N m): {rms}")
+    print(f"  compiled against Python loop: max |tau difference| {same_tau:.3g} N m, max |P difference| {same_p:.3g} m")
     print(f"  set-up (Run(spec): tables{', pretraining' if controller.startswith('asmnn') else ''}): "
           f"{setup_cpu:.2f} s CPU, {setup_wall:.2f} s wall")
-    print(f"  test run: {cpu:.3f} s CPU, {wall:.3f} s wall; real-time factor {t_end_s / cpu:.2f} (CPU), "
-          f"{t_end_s / wall:.2f} (wall)")
-    total = 0.0
-    for name in ("controller.torque", "sensors.read", "plant.measure", "plant.outputs", "plant.advance"):
-        us = 1e6 * clock.cpu.get(name, 0.0) / n
-        total += us
-        print(f"  {name:18s} {us:8.1f} us / period")
-    print(f"  {'loop rest':18s} {1e6 * cpu / n - total:8.1f} us / period  (logging, envelope, results)")
-    print(f"  {'total':18s} {1e6 * cpu / n:8.1f} us / period")
-    return res
+    for path in ("compiled", "python"):
+        rows = timings[path]
+        cpu = float(np.median([r[0] for r in rows]))
+        wall = float(np.median([r[1] for r in rows]))
+        print(f"  {path} loop, test run (median of {len(rows)}): {cpu:.3f} s CPU, {wall:.3f} s wall; real-time factor "
+              f"{t_end_s / cpu:.2f} (CPU), {t_end_s / wall:.2f} (wall); {1e6 * cpu / n:.1f} us CPU per period")
+        names = sorted({name for r in rows for name in r[2].cpu})
+        order = ("tables (_compiled_parts)", "kernel (_loop_kernel)", "controller.torque", "sensors.read",
+                 "plant.measure", "plant.outputs", "plant.advance")
+        total = 0.0
+        for name in [o for o in order if o in names]:
+            us = float(np.median([1e6 * r[2].cpu.get(name, 0.0) / n for r in rows]))
+            total += us
+            print(f"    {name:26s} {us:8.1f} us / period")
+        rest = "the reset, P_d, results and figures" if path == "compiled" else "logging, envelope, results"
+        print(f"    {'rest':26s} {1e6 * cpu / n - total:8.1f} us / period  ({rest})")
+    return results
 
 
 def nominal(repeat=3):
@@ -133,13 +186,14 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-end", type=float, default=3.5)
     ap.add_argument("--controllers", nargs="+", default=["ctc", "asmnn"])
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each loop (medians)")
     ap.add_argument("--no-command", action="store_true", help="skip the whole-command timing")
     args = ap.parse_args()
     print(f"load average at start: {os.getloadavg()[0]:.2f} (on {os.cpu_count()} cores)")
-    one("ctc", 0.05)  # warm-up: numba cache, imports
+    one("ctc", 0.05, repeat=1, quiet=True)  # warm-up: numba cache, imports
     nominal()
     for c in args.controllers:
-        one(c, args.t_end)
+        one(c, args.t_end, args.repeat)
     if not args.no_command:
         command(args.t_end)
     print(f"\nload average at end: {os.getloadavg()[0]:.2f}")

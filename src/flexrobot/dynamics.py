@@ -973,6 +973,7 @@ class RobotPlant:
             np.array([sl.start for sl in self.model.elastic_slices()], dtype=np.int64), link.n_coordinates,
             np.ascontiguousarray(link.stiffness, dtype=float), np.zeros((1, 1)) if geo is None else geo.rows,
             np.zeros(4) if geo is None else geo.parameters, geo is not None)
+        self._rest = None  # (p0, q, v, acc, lambda, holding torques) of the last equilibrium
         self.reset(p0)
 
     def reset(self, p0_m) -> None:
@@ -993,12 +994,19 @@ class RobotPlant:
         (0.0, array([-12.4, -12.4, -12.4]))
         """
         p0 = np.asarray(p0_m, dtype=float)
-        theta = self.kin.inverse(p0)
-        held = ConstrainedSystem(self.model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
-        q, lam = static_equilibrium(held, self.model.rigid_coordinates(theta, p0))
-        self.holding_torques = held.drive_torques(lam)
-        zero = np.zeros(self.model.n_coordinates)
-        v, acc, lam = consistent_state(self.system, q, zero, 0.0, self.holding_torques)
+        key = p0.tobytes()
+        if self._rest is None or self._rest[0] != key:  # the equilibrium at a new point (else the last one again)
+            theta = self.kin.inverse(p0)
+            held = ConstrainedSystem(self.model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+            q, lam = static_equilibrium(held, self.model.rigid_coordinates(theta, p0))
+            holding = held.drive_torques(lam)
+            zero = np.zeros(self.model.n_coordinates)
+            v, acc, lam = consistent_state(self.system, q, zero, 0.0, holding)
+            for a in (q, v, acc, lam, holding):
+                a.setflags(write=False)
+            self._rest = (key, q, v, acc, lam, holding)
+        _, q, v, acc, lam, holding = self._rest
+        self.holding_torques = holding.copy()
         self.stepper = Stepper(self.model, self.options.step_s, rho_inf=self.options.rho_inf,
                                tol=self.options.newton_tol, max_iter=self.options.newton_max_iter)
         self.state = self.stepper.state_arrays(IntegratorState(t=0.0, q=q, v=v, acc=acc, a=acc, lam=lam))

@@ -395,6 +395,22 @@ class RigidModel:
         """
         self._state_key = None
 
+    def restart(self) -> None:
+        """Start the next forward kinematics from the workspace centre again, as a new model does (a controller's
+        reset: a run does not depend on where the previous one ended), and drop the cached state.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RigidModel(default_config())
+        >>> _ = model.torques(model.kin.inverse(np.array([0.1, 0.0, -0.7]))[:, 0], np.zeros(3), np.zeros(3))
+        >>> model.restart()
+        >>> model.compiled()[7]   # the next start (m)
+        array([ 0. ,  0. , -0.7])
+        """
+        self._p[:] = FK_START_M
+        self._state_key = None
+
     def refuse(self, theta1):
         """After a failed forward kinematics at ``theta1`` in the compiled loop: restart the next one from the
         workspace centre and raise the WorkspaceError of :meth:`drive_dynamics`.

@@ -257,9 +257,16 @@ class Sensors:
         times = np.asarray(times_s, dtype=float)
         per_read = 6 + int(n_strain)
         noise = self._draw(len(times) * per_read).reshape(len(times), per_read)
-        refs = [self._reference_at(t) for t in times]
-        tables = tuple(np.array([r[j] for r in refs]).reshape((len(times),) + shape)
-                       for j, shape in enumerate(((3,), (3,), (3,), (3,), (3, 3))))
+        table = getattr(self.reference, "table", None)
+        if table is not None:
+            theta_d, theta_dot_d, _, p_d, p_dot_d, _, jac = table(times)
+            tables = ((theta_d, theta_dot_d, theta_d, theta_dot_d, np.zeros((len(times), 3, 3)))
+                      if self.measurement == "encoders" else (theta_d, theta_dot_d, p_d, p_dot_d, jac))
+        else:
+            refs = [self._reference_at(t) for t in times]
+            tables = tuple(np.array([r[j] for r in refs]).reshape((len(times),) + shape)
+                           for j, shape in enumerate(((3,), (3,), (3,), (3,), (3, 3))))
+        tables = tuple(np.ascontiguousarray(a, dtype=float) for a in tables)
 
         def finish(reads):
             self._next -= (len(times) - reads) * per_read

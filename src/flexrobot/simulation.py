@@ -356,7 +356,9 @@ def _compiled_parts(plant, controller, sensors, n, period):
     plant_times = (compiled_plant.steps_per_period * np.arange(n)) * compiled_plant.step_s
     n_strain = compiled_plant.measure[2].shape[0]
     sensor_args, sensors_finish = offers[1](plant_times, n_strain)
-    return _CompiledLoop(compiled_plant, sensor_args, sensors_finish, law, times, plant_times, period)
+    loop = _CompiledLoop(compiled_plant, sensor_args, sensors_finish, law, times, plant_times, period)
+    loop.reference = getattr(sensors, "reference", None)
+    return loop
 
 
 class _Log:
@@ -387,10 +389,18 @@ class _CompiledLoop:
         self.log.names = plant.output_names
         self.log.snap_t = plant_times[::self.snapshot_every]
 
+    def desired_positions(self, trajectory):
+        """P_d (n, 3) at the plant's times: the reference's table if it follows this very trajectory (the same
+        function of time), else the trajectory's positions one by one."""
+        reference = self.reference
+        if getattr(reference, "trajectory", None) is trajectory and hasattr(reference, "table"):
+            return reference.table(self.plant_times)[3]
+        return np.array([trajectory.position(t) for t in self.plant_times]).reshape(-1, 3)
+
     def run(self, trajectory, disturbance, envelope, bar):
         """All periods, chunk by chunk; raises what the Python loop raises, the log kept up to there."""
         n, log, plant, law = len(self.times), self.log, self.plant, self.law
-        log.pd[:] = np.array([trajectory.position(t) for t in self.plant_times]).reshape(-1, 3)
+        log.pd[:] = self.desired_positions(trajectory)
         dist = (np.zeros((0, 3)) if disturbance is None else
                 np.array([np.asarray(disturbance(t), dtype=float) for t in self.times]).reshape(-1, 3))
         names = plant.output_names

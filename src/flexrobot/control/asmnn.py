@@ -477,13 +477,11 @@ class ASMNN(SlidingModeController):
                                                                 if m not in ("torque", "compensation")))):
             return None
         times = np.asarray(times_s, dtype=float)
+        table = self._table(times)
         if self.trajectory_input == "position":
-            p_d = np.array([self.reference.task(t)[0] for t in times]).reshape(-1, 3)
-            desired = (p_d, p_d, p_d)
+            desired = (table[3], table[3], table[3])
         else:
-            get = self.reference.joint if self.trajectory_input == "drive" else self.reference.task
-            rows = [get(t) for t in times]
-            desired = tuple(np.array([r[j] for r in rows]).reshape(-1, 3) for j in range(3))
+            desired = table[:3] if self.trajectory_input == "drive" else table[3:6]
         flags = [F_NETWORK] + ([F_USE_NETWORK] if self.use_network else []) + (
             [F_BY_AXIS] if self.trajectory_input != "position" else []) + ([F_RECORD] if self.record else [])
         net = self.network

@@ -112,6 +112,42 @@ class Reference:
         self.trajectory = trajectory
         self._state = lru_cache(maxsize=cache_size)(self._state_uncached)
         self._table = {}
+        self._batches = []  # (times, arrays) of each tabulate call: the table's values as arrays
+
+    def table(self, times_s) -> tuple:
+        """The desired motion at all ``times_s`` (s) as arrays: theta_d, theta_d_dot, theta_d_ddot, P_d, P_d_dot,
+        P_d_ddot (N, 3 each) and J(P_d) (N, 3, 3), the values :meth:`joint`, :meth:`task` and
+        :meth:`drive_jacobian` give (taken from one :meth:`tabulate` batch that holds these very instants, else
+        instant by instant).
+
+        Parameters
+        ----------
+        times_s : array_like (N,)
+            The instants (s).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> reference.tabulate([0.0, 0.001, 0.002])
+        >>> theta, _, _, p, _, _, jac = reference.table([0.001, 0.002])
+        >>> bool(np.array_equal(p[1], reference.task(0.002)[0])), jac.shape
+        (True, (2, 3, 3))
+        """
+        times = np.asarray(times_s, dtype=float).ravel()
+        for batch_times, arrays in self._batches:
+            if len(batch_times) < len(times):
+                continue
+            idx = np.searchsorted(batch_times, times)
+            if np.all(idx < len(batch_times)) and np.array_equal(batch_times[np.minimum(idx, len(batch_times) - 1)],
+                                                                   times):
+                return tuple(a[idx] for a in arrays)
+        rows = [self._lookup(t) for t in times]
+        joint = tuple(np.array([r[0][j] for r in rows]).reshape(-1, 3) for j in range(3))
+        task = tuple(np.array([r[1][j] for r in rows]).reshape(-1, 3) for j in range(3))
+        return joint + task + (np.array([r[2] for r in rows]).reshape(-1, 3, 3),)
 
     def tabulate(self, times_s) -> None:
         """Compute and keep the desired motion at all ``times_s`` (s) at once: the inverse kinematics, rates,
@@ -151,6 +187,7 @@ class Reference:
                        axis=1)
         for arr in (theta, theta_dot, theta_ddot, p, p_dot, p_ddot, jac):
             arr.setflags(write=False)
+        self._batches.append((times, (theta[:, :, 0], theta_dot[:, :, 0], theta_ddot[:, :, 0], p, p_dot, p_ddot, jac)))
         for k, t in enumerate(times):
             self._table[round(float(t), _TIME_KEY_DECIMALS)] = (
                 (theta[k, :, 0], theta_dot[k, :, 0], theta_ddot[k, :, 0]), (p[k], p_dot[k], p_ddot[k]), jac[k])
@@ -431,6 +468,16 @@ class Controller:
         True
         """
         return None
+
+    def _table(self, times_s) -> tuple:
+        """The reference's :meth:`Reference.table` at ``times_s`` (instant by instant for a reference without one)."""
+        table = getattr(self.reference, "table", None)
+        if table is not None:
+            return table(times_s)
+        rows = [(self.reference.joint(t), self.reference.task(t), self.reference.drive_jacobian(t)) for t in times_s]
+        return (tuple(np.array([r[0][j] for r in rows]).reshape(-1, 3) for j in range(3))
+                + tuple(np.array([r[1][j] for r in rows]).reshape(-1, 3) for j in range(3))
+                + (np.array([r[2] for r in rows]).reshape(-1, 3, 3),))
 
     def _finish_compiled(self, calls: int, times_s) -> None:
         """After ``calls`` calls of the compiled law at ``times_s``: the time of the last one (as :meth:`_elapsed_s`

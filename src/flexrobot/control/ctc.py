@@ -66,6 +66,25 @@ class ComputedTorqueController(Controller):
         if not np.all(self.kp > 0.0) or not np.all(self.kd > 0.0):
             raise FlexrobotError("computed torque: kp_1_s2 and kd_1_s must be > 0 (the error dynamics need both)")
 
+    def reset(self) -> None:
+        """Forget the previous run: the nominal model's forward kinematics starts from its start point again (its
+        ``restart``, if it has one), so that a run does not depend on where the last one ended.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> ComputedTorqueController(Reference(Kinematics(default_config()), paper_circle()),
+        ...                          RigidModel(default_config())).reset()
+        """
+        super().reset()
+        restart = getattr(self.model, "restart", None)
+        if restart is not None:
+            restart()
+
     def torque(self, t_s: float, measurement) -> np.ndarray:
         """Drive torques (3,), N m: the nominal inverse dynamics at the commanded acceleration.
 
@@ -132,7 +151,7 @@ class ComputedTorqueController(Controller):
                 or not own_law(self, ComputedTorqueController, ("torque",))):
             return None
         times = np.asarray(times_s, dtype=float)
-        acc = np.array([self.reference.joint(t)[2] for t in times])
+        acc = self._table(times)[2]
 
         def finish(calls, times_run):
             self._finish_compiled(calls, times_run)

@@ -285,7 +285,7 @@ class PIDController(Controller):
             return None
         times = np.asarray(times_s, dtype=float)
         task = self.gain_space == "task"
-        g = np.linalg.inv(np.array([self.reference.drive_jacobian(t) for t in times])) if task and len(times) else None
+        g = np.linalg.inv(self._table(times)[6]) if task and len(times) else None
         flags = ([F_TASK] if task else []) + ([F_FEEDFORWARD] if self.tau0 is not None else [])
         return compiled_law(LAW_PID, len(times), self._finish_compiled,
                             tau0=None if self.tau0 is None else self.tau0.at(times)[0], g=g,

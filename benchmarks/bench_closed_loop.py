@@ -36,6 +36,8 @@ import numpy as np  # noqa: E402
 from flexrobot import sensors as sensors_module  # noqa: E402
 from flexrobot import simulation  # noqa: E402
 from flexrobot.runs import Run, RunSpec  # noqa: E402
+from flexrobot.stepper import advance_held  # noqa: E402
+from numba import njit  # noqa: E402
 
 
 class Clock:
@@ -53,6 +55,30 @@ class Clock:
                 self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - c0
                 self.calls[name] = self.calls.get(name, 0) + 1
         return timed
+
+
+@njit(cache=True)
+def _replay(args, taus, steps):
+    """The plant's compiled steps alone, period by period, with the logged torques held (as in the loop)."""
+    held = np.empty((1, 3))
+    for k in range(taus.shape[0]):
+        held[0] = taus[k]
+        if advance_held(args, k * steps, held, steps) != 0:
+            return k
+    return taus.shape[0]
+
+
+def plant_alone(run, res, repeat):
+    """CPU us per period of the plant's steps alone along the run's logged torques (median of ``repeat``)."""
+    plant = run.plant
+    cpus = []
+    for _ in range(repeat):
+        plant.reset(run.trajectory.position(0.0))
+        compiled = plant.compiled(1.0 / run.controller.control_rate_hz)
+        c0 = time.process_time()
+        done = _replay(compiled.step, np.ascontiguousarray(res.tau_Nm), compiled.steps_per_period)
+        cpus.append(time.process_time() - c0)
+    return 1e6 * float(np.median(cpus)) / max(done, 1)
 
 
 def python_run(run, clock):
@@ -134,6 +160,9 @@ def one(controller, t_end_s, repeat=3, quiet=False):
             print(f"    {name:26s} {us:8.1f} us / period")
         rest = "the reset, P_d, results and figures" if path == "compiled" else "logging, envelope, results"
         print(f"    {'rest':26s} {1e6 * cpu / n - total:8.1f} us / period  ({rest})")
+        if path == "compiled" and hasattr(run.plant, "compiled"):
+            print(f"    of the kernel, the plant's steps alone (replayed with the logged torques): "
+                  f"{plant_alone(run, res, len(rows)):.1f} us / period")
     return results
 
 

@@ -4,6 +4,8 @@ The closed loop needs only the controller protocol: ``name``, ``control_rate_hz`
 tracking error the sensors form: "encoders", "platform" or "fused"), ``reset()`` and
 ``torque(t_s, measurement) -> (3,) N m``. A factory ``factory(run)`` receives the built run (its reference,
 nominal model, kinematics) and returns the controller; pass it as ``RunSpec(controller=factory)``.
+It runs on the closed loop's Python path, at Python speed (the registry's controllers, whose laws are compiled,
+run on the compiled loop; docs/performance.md).
 
     python examples/own_controller.py [--t-end 1.0] [--load 3] [--out results/own]
 """

@@ -32,6 +32,7 @@ CASES = {
                        gains=(("trajectory_input", "task"), ("leakage_1_s", 0.1))),
     "smc": dict(controller="smc", load=1.0, measurement="encoders"),
     "feedforward": dict(controller="feedforward"),
+    "ctc-rigid-plant": dict(controller="ctc", engine="flexrobot-rigid", load=2.0),
     "pid-task": dict(controller="pid", gains=(("gain_space", "task"), ("kp_Nm_rad", 2e4), ("kd_Nm_s_rad", 300.0),
                                               ("ki_Nm_rad_s", 100.0))),
 }

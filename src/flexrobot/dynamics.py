@@ -730,7 +730,7 @@ def elastic_outputs_kernel(qs, tip_disp, n_chain, axes, rotation_start, out):
 class CompiledPlant(NamedTuple):
     """A plant for the compiled closed loop (:meth:`RobotPlant.compiled`).
 
-    Attributes
+    Parameters
     ----------
     step : tuple
         :meth:`~flexrobot.stepper.Stepper.kernel_arguments` of the plant's state (advanced in place).
@@ -750,6 +750,14 @@ class CompiledPlant(NamedTuple):
     finish : callable
         ``finish(k_first, status)`` after the compiled steps, the last call's from grid step ``k_first`` (None:
         no call): the plant's time at its last converged step; SimulationError naming the time if a step failed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> compiled = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7])).compiled(1e-3)
+    >>> compiled.steps_per_period, compiled.n_coordinates, len(compiled.output_names)
+    (1, 87, 16)
     """
 
     step: tuple

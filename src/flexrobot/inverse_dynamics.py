@@ -415,6 +415,11 @@ class RigidModel:
         """After a failed forward kinematics at ``theta1`` in the compiled loop: restart the next one from the
         workspace centre and raise the WorkspaceError of :meth:`drive_dynamics`.
 
+        Parameters
+        ----------
+        theta1 : array_like (3,)
+            The measured drive angles (rad).
+
         Examples
         --------
         >>> from flexrobot.config import default_config

@@ -527,8 +527,9 @@ class ControllerProtocol(Protocol):
     """What the closed loop asks of a controller (a user's own needs nothing else).
 
     The registry's controllers compute their laws in compiled kernels (``pid_kernel``, ``sliding_torque_kernel``,
-    ``network_kernel``; the nominal model's ``drive_dynamics_kernel``) with their state in arrays; a user's own
-    controller is called the same way and runs at Python speed.
+    ``network_kernel``; the nominal model's ``drive_dynamics_kernel``) with their state in arrays, and offer them
+    to the compiled closed loop through an optional ``compiled(times_s)`` (:mod:`flexrobot.control.compiled`);
+    a user's own controller, with the members below only, runs on the Python loop, at Python speed.
 
     Attributes
     ----------

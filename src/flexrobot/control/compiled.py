@@ -47,7 +47,7 @@ RECORD_COLUMNS = 24
 class CompiledLaw(NamedTuple):
     """A controller's law for the compiled loop (module docstring).
 
-    Attributes
+    Parameters
     ----------
     code : int
         LAW_PID, LAW_CTC or LAW_SLIDING.
@@ -60,6 +60,12 @@ class CompiledLaw(NamedTuple):
         back into the controller (the last call's time, the last s, the record log).
     refuse : callable, optional
         ``refuse(theta1)``: raises the error of a failed nominal model at the measured drive angles (CTC).
+
+    Examples
+    --------
+    >>> law = compiled_law(LAW_SLIDING, 2, lambda calls, times: None)
+    >>> law.code == LAW_SLIDING, law.nominal is None
+    (True, True)
     """
 
     code: int
@@ -86,8 +92,12 @@ def compiled_law(code: int, n: int, finish, tau0=None, inertia=None, g=None, acc
         See :class:`CompiledLaw`.
     tau0, inertia, g, acc, desired
         Tables: (n, 3), (n, 3, 3), (n, 3, 3), (n, 3), the tuple (d0, d1, d2) of (n, 3).
-    gains : array (k <= 3, 3), floats : sequence (<= 7), flags : iterable of flag indices set
-        Parameters.
+    gains : array (k <= 3, 3)
+        Gain rows (module docstring).
+    floats : sequence (<= 7), optional
+        k1, k2, phi, gamma, sigma, w_max, clip in this order (the missing ones -1: off).
+    flags : iterable of int
+        The flags set (F_TASK, ...).
     network : tuple, optional
         (offset (3, 5), scale (5,), centres (n_h, 5), widths (n_h,)).
     vector, weights, w_dot, x, h : ndarray, optional
@@ -191,6 +201,15 @@ def own_law(controller, cls, names) -> bool:
     """True if ``controller``'s methods ``names`` are ``cls``'s (a subclass that changes one, or a method replaced
     on the instance, e.g. wrapped to record the calls, is another law, which the compiled kernel does not
     reproduce).
+
+    Parameters
+    ----------
+    controller : object
+        The controller.
+    cls : type
+        The class whose law the kernel reproduces.
+    names : tuple of str
+        The methods that make the law.
 
     Examples
     --------

@@ -356,9 +356,8 @@ def _compiled_parts(plant, controller, sensors, n, period):
     plant_times = (compiled_plant.steps_per_period * np.arange(n)) * compiled_plant.step_s
     n_strain = compiled_plant.measure[2].shape[0]
     sensor_args, sensors_finish = offers[1](plant_times, n_strain)
-    loop = _CompiledLoop(compiled_plant, sensor_args, sensors_finish, law, times, plant_times, period)
-    loop.reference = getattr(sensors, "reference", None)
-    return loop
+    return _CompiledLoop(compiled_plant, sensor_args, sensors_finish, law, times, plant_times, period,
+                         getattr(sensors, "reference", None))
 
 
 class _Log:
@@ -371,7 +370,7 @@ class _Log:
 
     def arrays(self):
         r = self.rows
-        columns = {name: self.out[:r, j].copy() for j, name in enumerate(self.names)}
+        columns = {name: self.out[:r, j].copy() for j, name in enumerate(self.names)} if r else {}  # as _columns
         return (self.t[:r].copy(), self.tau[:r].copy(), self.p[:r].copy(), self.pd[:r].copy(), columns,
                 self.snap_t[:self.snaps], self.snap[:self.snaps])
 
@@ -379,9 +378,9 @@ class _Log:
 class _CompiledLoop:
     """One run of :func:`_loop_kernel` in chunks of :data:`CHUNK_PERIODS`, and what it leaves behind."""
 
-    def __init__(self, plant, sensor_args, sensors_finish, law, times, plant_times, period):
+    def __init__(self, plant, sensor_args, sensors_finish, law, times, plant_times, period, reference):
         self.plant, self.sensor_args, self.sensors_finish, self.law = plant, sensor_args, sensors_finish, law
-        self.times, self.plant_times, self.period = times, plant_times, period
+        self.times, self.plant_times, self.period, self.reference = times, plant_times, period, reference
         n = len(times)
         self.snapshot_every = max(1, int(round(STATES_EVERY_S / period)))
         self.log = _Log(n, len(plant.output_names), (n + self.snapshot_every - 1) // self.snapshot_every,

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Callable, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -726,6 +727,72 @@ def elastic_outputs_kernel(qs, tip_disp, n_chain, axes, rotation_start, out):
             out[k, 12 + j] = q[rotation_start + j]
 
 
+class CompiledPlant(NamedTuple):
+    """A plant for the compiled closed loop (:meth:`RobotPlant.compiled`).
+
+    Parameters
+    ----------
+    step : tuple
+        :meth:`~flexrobot.stepper.Stepper.kernel_arguments` of the plant's state (advanced in place).
+    steps_per_period : int
+        Integrator steps per control period.
+    step_s : float
+        The integrator step h (s).
+    n_coordinates : int
+        Length of q (a snapshot).
+    measure : tuple
+        :func:`plant_measure_kernel`'s arguments after q, v: drive indices, the platform's first index, the
+        strain rows (n_strain, n).
+    outputs : tuple
+        :func:`plant_outputs_kernel`'s arguments after q.
+    output_names : tuple of str
+        The columns :func:`plant_outputs_kernel` writes (:meth:`RobotPlant.outputs`' keys, in order).
+    finish : callable
+        ``finish(k_first, status)`` after the compiled steps, the last call's from grid step ``k_first`` (None:
+        no call): the plant's time at its last converged step; SimulationError naming the time if a step failed.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> compiled = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7])).compiled(1e-3)
+    >>> compiled.steps_per_period, compiled.n_coordinates, len(compiled.output_names)
+    (1, 87, 16)
+    """
+
+    step: tuple
+    steps_per_period: int
+    step_s: float
+    n_coordinates: int
+    measure: tuple
+    outputs: tuple
+    output_names: tuple
+    finish: Callable
+
+
+@njit(cache=True)
+def plant_measure_kernel(q, v, drive_index, platform_start, strain_rows, out):
+    """:meth:`RobotPlant.measure` into ``out``: theta_1 (3), theta_1_dot (3), P (3), P_dot (3), the root strains
+    C q (n_strain)."""
+    for i in range(3):
+        out[i], out[3 + i] = q[drive_index[i]], v[drive_index[i]]
+        out[6 + i], out[9 + i] = q[platform_start + i], v[platform_start + i]
+    for r in range(strain_rows.shape[0]):
+        acc = 0.0
+        for j in range(strain_rows.shape[1]):
+            acc += strain_rows[r, j] * q[j]
+        out[12 + r] = acc
+
+
+@njit(cache=True)
+def plant_outputs_kernel(q, args, row):
+    """:meth:`RobotPlant.outputs` into ``row``: the columns of :data:`ELASTIC_OUTPUTS`, then the strain energy (J)."""
+    tip_disp, n_chain, axes, rotation_start, starts, n_elastic, stiffness, rows, parameters, geometric = args
+    elastic_outputs_kernel(q.reshape((1, q.shape[0])), tip_disp, n_chain, axes, rotation_start,
+                           row[:len(ELASTIC_OUTPUTS)].reshape((1, len(ELASTIC_OUTPUTS))))
+    row[len(ELASTIC_OUTPUTS)] = strain_energy_kernel(q, starts, n_elastic, stiffness, rows, parameters, geometric)
+
+
 def elastic_outputs(model, chains, q) -> dict:
     """The per-sample outputs of the elastic motion at coordinates ``q``: each driven link's tip deflection,
     its norm ``tip_deflection{i}_m`` and its components along the global axes ``tip_deflection{i}_{x,y,z}_m``
@@ -914,6 +981,7 @@ class RobotPlant:
             np.array([sl.start for sl in self.model.elastic_slices()], dtype=np.int64), link.n_coordinates,
             np.ascontiguousarray(link.stiffness, dtype=float), np.zeros((1, 1)) if geo is None else geo.rows,
             np.zeros(4) if geo is None else geo.parameters, geo is not None)
+        self._rest = None  # (p0, q, v, acc, lambda, holding torques) of the last equilibrium
         self.reset(p0)
 
     def reset(self, p0_m) -> None:
@@ -934,12 +1002,19 @@ class RobotPlant:
         (0.0, array([-12.4, -12.4, -12.4]))
         """
         p0 = np.asarray(p0_m, dtype=float)
-        theta = self.kin.inverse(p0)
-        held = ConstrainedSystem(self.model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
-        q, lam = static_equilibrium(held, self.model.rigid_coordinates(theta, p0))
-        self.holding_torques = held.drive_torques(lam)
-        zero = np.zeros(self.model.n_coordinates)
-        v, acc, lam = consistent_state(self.system, q, zero, 0.0, self.holding_torques)
+        key = p0.tobytes()
+        if self._rest is None or self._rest[0] != key:  # the equilibrium at a new point (else the last one again)
+            theta = self.kin.inverse(p0)
+            held = ConstrainedSystem(self.model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+            q, lam = static_equilibrium(held, self.model.rigid_coordinates(theta, p0))
+            holding = held.drive_torques(lam)
+            zero = np.zeros(self.model.n_coordinates)
+            v, acc, lam = consistent_state(self.system, q, zero, 0.0, holding)
+            for a in (q, v, acc, lam, holding):
+                a.setflags(write=False)
+            self._rest = (key, q, v, acc, lam, holding)
+        _, q, v, acc, lam, holding = self._rest
+        self.holding_torques = holding.copy()
         self.stepper = Stepper(self.model, self.options.step_s, rho_inf=self.options.rho_inf,
                                tol=self.options.newton_tol, max_iter=self.options.newton_max_iter)
         self.state = self.stepper.state_arrays(IntegratorState(t=0.0, q=q, v=v, acc=acc, a=acc, lam=lam))
@@ -1021,6 +1096,43 @@ class RobotPlant:
         out = dict(zip(ELASTIC_OUTPUTS, self._outputs[0].tolist()))
         out["strain_energy_J"] = strain_energy_kernel(self.state.q, *self._strain_energy_terms)
         return out
+
+    def compiled(self, period_s: float):
+        """The plant for the compiled closed loop (:class:`CompiledPlant`), advanced ``period_s`` (s) per control
+        period; None if the period is not a whole number of steps or the plant is not at t = 0.
+
+        Parameters
+        ----------
+        period_s : float
+            The control period (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> plant = RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))
+        >>> compiled = plant.compiled(2e-3)
+        >>> compiled.steps_per_period, compiled.output_names[-1]
+        (2, 'strain_energy_J')
+        """
+        h = self.stepper.h
+        steps = int(round(period_s / h))
+        if steps < 1 or abs(steps * h - period_s) > 1e-9 * period_s or self.state.t != 0.0:
+            return None
+        state, stepper = self.state, self.stepper
+        rows = np.zeros((0, self.model.n_coordinates)) if self._strain_rows is None else self._strain_rows
+        measure = (self.model.drive_indices.astype(np.int64), int(self.model.platform_slice.start),
+                   np.ascontiguousarray(rows, dtype=float))
+        outputs = (self._tip_disp, int(self.model.n_chain), self._axes, int(self.model.rotation_slice.start),
+                   *self._strain_energy_terms)
+
+        def finish(k_first, status):
+            if k_first is not None:
+                state.t = k_first * h
+                stepper.conclude(state, k_first, status)
+
+        return CompiledPlant(stepper.kernel_arguments(state), steps, h, self.model.n_coordinates, measure, outputs,
+                             ELASTIC_OUTPUTS + ("strain_energy_J",), finish)
 
     def snapshot(self) -> np.ndarray:
         """The coordinates q (for drawing the run).

@@ -562,7 +562,8 @@ class Run:
             self.reference = Reference(self.kinematics, shaped_trajectory(self.trajectory, shaper, self.config))
         tau0 = self.feedforward_table(memory) if "tau0" in row.needs else None
         weights, tuning = params.pop("weights", None), None
-        params.update(vibration_blocks(self, row.needs, memory))
+        params.update(vibration_blocks(self, row.needs, memory, {**row.fixed, **params,
+                                                                 **{k: row.fixed[k] for k in row.locked}}))
         if "pretraining" in row.needs and weights is None:
             recording = _cached(memory, record_training_run)(spec.pretraining_spec(), measurement)
             weights = fit_recording(recording, int(params.get("n_hidden", network().n_hidden))).weights
@@ -679,7 +680,7 @@ class Run:
         return res
 
 
-def vibration_blocks(run: "Run", needs, memory=None) -> dict:
+def vibration_blocks(run: "Run", needs, memory=None, params=None) -> dict:
     """The vibration and payload blocks a registry row needs (:mod:`flexrobot.control.asmnn_plus`), built from the
     nominal robot: ``regressor`` (the payload regressor along the reference), ``compensation`` (the quasi-static
     deflection compensation along the trajectory, cached), ``damping_gain`` (the strain-rate feedback designed
@@ -693,12 +694,16 @@ def vibration_blocks(run: "Run", needs, memory=None) -> dict:
         The registry row's needs ("payload", "deflection", "damping").
     memory : joblib.Memory, optional
         Cache of the compensation and the damping design.
+    params : dict, optional
+        The controller's parameters (the row's and the case's): the damping is designed on the servo as it runs
+        (its rate split, :func:`~flexrobot.control.asmnn_plus.servo_rate_split`).
 
     Examples
     --------
     >>> sorted(vibration_blocks(Run(RunSpec(controller="pid-ff", t_end_s=0.01)), ("payload",)))
     ['regressor']
     """
+    from .control.asmnn_plus import servo_rate_split
     from .control.payload_id import PayloadRegressor
 
     nominal = run.scenario.nominal_config(run.config)
@@ -711,7 +716,8 @@ def vibration_blocks(run: "Run", needs, memory=None) -> dict:
         sensors = run.scenario.sensors
         out["damping_gain"] = _cached(memory, strain_damping_gain)(nominal, tuple(run.trajectory.position(0.0)),
                                                                    run.period_s, sensors.velocity_filter_hz,
-                                                                   sensors.strain_filter_hz)
+                                                                   sensors.strain_filter_hz,
+                                                                   servo_rate_split(params or {}))
     return out
 
 
@@ -746,7 +752,7 @@ SERVO_EQUIVALENT = (6000.0, 130.0)
 
 
 def strain_damping_gain(nominal_config, point_m, period_s: float = 1e-3, velocity_filter_hz: float = 200.0,
-                        strain_filter_hz: float = 500.0) -> np.ndarray:
+                        strain_filter_hz: float = 500.0, rate_split=None) -> np.ndarray:
     """K (3, 6) of the strain-rate damping, designed on the nominal robot without payload linearised at
     ``point_m`` under the sampled servo (the sliding loop's equivalent PD, the control period and the sensors'
     filters: :class:`~flexrobot.control.active_damping.SampledServoLoop`,
@@ -776,7 +782,7 @@ def strain_damping_gain(nominal_config, point_m, period_s: float = 1e-3, velocit
     cfg = nominal_config.with_load(0.0)
     lin = linearize(cfg, np.asarray(point_m, dtype=float))
     loop = SampledServoLoop(lin, RobotModel.from_config(cfg).link, *SERVO_EQUIVALENT, period_s, velocity_filter_hz,
-                            strain_filter_hz)
+                            strain_filter_hz, rate_split=rate_split)
     return design_strain_damping(loop)[0]
 
 

@@ -73,3 +73,30 @@ def test_damping_feedback_raises_the_first_mode_damping_of_the_sampled_loop(loop
     assert loop.spectral_radius(gain * limit / g * 1.01) >= 1.0  # the limit is where the loop goes unstable
     assert _tracked_damping(loop, gain, z[mode]) > zeta0 + 0.01  # 0.216 -> 0.231 (2 elements)
     assert _tracked_damping(loop, -gain, z[mode]) < zeta0
+
+
+@pytest.mark.parametrize("split, stable", [(None, True), ((30.0, 0.5), True), ((20.0, 0.3, 1.5), False)])
+def test_sampled_loop_with_the_rate_split_is_the_python_control_closure(split, stable):
+    """The one-period map with the servo's rate split (asmnn-plus's default) has the poles of an independent
+    closure: python-control's ZOH discretisation of the linearised robot in negative feedback with, per drive,
+    K_P + K_D R(z) (beta + (alpha - beta) L(z)), R the filtered backward difference and L scipy's Butterworth;
+    the default split keeps the unloaded loop stable, a low-frequency boost on a lower crossover does not."""
+    import control as ct
+    from scipy import signal
+
+    cfg = default_config().with_fem(elements=1)
+    lin = linearize(cfg, np.array([0.0, 0.0, -0.7]))
+    t = 1e-3
+    loop = SampledServoLoop(lin, RobotModel.from_config(cfg).link, *SERVO, t, 200.0, 500.0, rate_split=split)
+    drives = [lin.output_names.index(f"theta1_{i}_rad") for i in (1, 2, 3)]
+    plant = ct.c2d(ct.ss(lin.A, lin.B, lin.C[drives], 0), t, "zoh")
+    a = t / (t + 1.0 / (2.0 * np.pi * 200.0))
+    rate = ct.tf([a / t, -a / t], [1.0, a - 1.0], t)
+    if split is not None:
+        alpha = split[2] if len(split) > 2 else 1.0
+        rate = rate * (split[1] + (alpha - split[1]) * ct.tf(*signal.butter(2, split[0], fs=1.0 / t), t))
+    servo = ct.ss(SERVO[0] + SERVO[1] * rate)
+    poles = ct.poles(ct.feedback(plant, ct.append(servo, servo, servo)))
+    z = np.linalg.eigvals(loop.p0)
+    assert max(np.min(np.abs(z - p)) for p in poles) < 1e-9
+    assert (np.max(np.abs(z)) < 1.0) == stable  # the low-frequency boost on 20 Hz / 0.3 loses the unloaded loop

@@ -26,3 +26,59 @@ def test_run_identifies_the_payload_from_the_sag_and_logs_it():
     assert len(m) == len(res.t_s)
     assert np.all(np.abs(m - 32.4) < 0.05 * 32.4)
     assert res.info["status"] == "ok"
+
+
+def _steady_gain(signal_in, signal_out, f_hz, t_s):
+    """Complex gain of the output's f_hz component over the input's (least squares on sin / cos)."""
+    basis = np.column_stack([np.cos(2 * np.pi * f_hz * t_s), np.sin(2 * np.pi * f_hz * t_s)])
+    cin, cout = (np.linalg.lstsq(basis, y, rcond=None)[0] for y in (signal_in, signal_out))
+    return complex(cout[0], -cout[1]) / complex(cin[0], -cin[1])
+
+
+@pytest.mark.parametrize("f_hz", [2.0, 30.0, 200.0])
+def test_rate_split_passes_the_full_rate_below_and_beta_above(f_hz):
+    """A sine in the error rate comes out with the gain beta + (1 - beta) H(e^{i w T}), H scipy's Butterworth at f_s
+    (freqz): ~1 at 2 Hz, ~beta at 200 Hz; the drive rate is moved by as much (the reference's rate is not filtered)."""
+    from scipy import signal
+
+    from flexrobot.config import default_config
+    from flexrobot.control import Reference
+    from flexrobot.control.asmnn_plus import ASMNNPlus
+    from flexrobot.inverse_dynamics import RigidModel
+    from flexrobot.kinematics import Kinematics
+    from flexrobot.sensors import Measurement
+    from flexrobot.trajectories import paper_circle
+
+    t_s, beta, f_s = 1e-3 * np.arange(2000), 0.5, 30.0
+    reference = Reference(Kinematics(default_config()), paper_circle())
+    plus = ASMNNPlus(reference, RigidModel(default_config()), rate_split_hz=f_s, rate_split_high=beta)
+    theta, theta_dot, _ = reference.joint(0.0)
+    e_dot = 0.01 * np.sin(2 * np.pi * f_hz * t_s)
+    out, moved = [], []
+    for k, t in enumerate(t_s):
+        m = plus.split_rate(Measurement(t, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.full(3, e_dot[k])))
+        out.append(m.error_dot_rad_s[0])
+        moved.append(m.theta1_dot_rad_s[0] - theta_dot[0])
+    late = t_s >= 0.5
+    _, h = signal.freqz(*signal.butter(2, f_s, fs=1e3), worN=[f_hz], fs=1e3)
+    expected = beta + (1 - beta) * h[0]
+    assert abs(_steady_gain(e_dot[late], np.array(out)[late], f_hz, t_s[late]) - expected) < 1e-3
+    np.testing.assert_allclose(moved, np.array(out) - e_dot, atol=1e-15)
+
+
+def test_rate_split_rows_and_the_servo_the_damping_is_designed_on():
+    from flexrobot.control.asmnn_plus import PLUS_RATE_SPLIT_HIGH, PLUS_RATE_SPLIT_HZ, servo_rate_split
+
+    assert servo_rate_split({}) == (PLUS_RATE_SPLIT_HZ, PLUS_RATE_SPLIT_HIGH, 1.0)
+    row = CONTROLLERS["asmnn-plus-no-split"]
+    assert servo_rate_split(dict(row.fixed)) is None and "rate_split_hz" in row.locked and row.kind == "ablation"
+    from flexrobot.config import default_config
+    from flexrobot.control import Reference
+    from flexrobot.control.asmnn_plus import ASMNNPlus
+    from flexrobot.inverse_dynamics import RigidModel
+    from flexrobot.kinematics import Kinematics
+    from flexrobot.trajectories import paper_circle
+
+    reference = Reference(Kinematics(default_config()), paper_circle())
+    with pytest.raises(FlexrobotError, match="rate_split_high"):
+        ASMNNPlus(reference, RigidModel(default_config()), rate_split_high=0.0)

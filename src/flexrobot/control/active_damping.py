@@ -149,6 +149,12 @@ class SampledServoLoop:
         The observer's model inertia M0 (kg m^2), needed with ``rate_observer_hz``.
     rate_observer_order : {2, 3}
         The observer with or without its model-error state (its d block is then held at 0).
+    rate_split : (float, float) or (float, float, float), optional
+        (f_s Hz, beta[, alpha]): the servo's rate is beta r_k + (alpha - beta) y_k (alpha = 1 by default), y the
+        second-order Butterworth low-pass
+        (:class:`~flexrobot.control.torque_filter.SecondOrderLowPass`, cut-off f_s) of r
+        (:class:`~flexrobot.control.asmnn_plus.ASMNNPlus`'s ``rate_split_hz``, ``rate_split_high``,
+        ``rate_split_low``); the state gains the filter's output y_k and its two delays (3 + 6).
 
     Examples
     --------
@@ -164,8 +170,10 @@ class SampledServoLoop:
     """
 
     def __init__(self, lin, link, kp_Nm_rad, kd_Nm_s_rad, period_s, velocity_filter_hz, strain_filter_hz,
-                 rate_observer_hz=None, drive_inertia=None, rate_observer_order: int = 3):
+                 rate_observer_hz=None, drive_inertia=None, rate_observer_order: int = 3, rate_split=None):
         from scipy.linalg import expm
+
+        from .torque_filter import low_pass_coefficients
 
         from .rate_observer import observer_gain, transition
 
@@ -184,10 +192,12 @@ class SampledServoLoop:
         a = t / (t + 1.0 / (2.0 * np.pi * velocity_filter_hz))  # Sensors' rate filter
         b = 1.0 - np.exp(-2.0 * np.pi * strain_filter_hz * t)  # the amplifier
         observer = rate_observer_hz is not None
-        size = n + 18 + (6 if observer else 0)
+        base = n + 18 + (6 if observer else 0)
+        size = base + (9 if rate_split is not None else 0)
         ix, ith, ir = slice(0, n), slice(n, n + 3), slice(n + 3, n + 6)
         i_f, irho = slice(n + 6, n + 12), slice(n + 12, n + 18)
         i_obs = [slice(n + 18, n + 21), ir, slice(n + 21, n + 24)]  # the observer's angle, rate (in r), model error
+        i_y, i_s1, i_s2 = slice(base, base + 3), slice(base + 3, base + 6), slice(base + 6, base + 9)
         if observer:
             gain = observer_gain(rate_observer_hz, t, rate_observer_order)
             correct = np.eye(3) - np.outer(gain, [1.0, 0.0, 0.0])
@@ -213,6 +223,10 @@ class SampledServoLoop:
         torque = np.zeros((3, size))
         torque[:, ith] = -np.asarray(kp_Nm_rad) * np.eye(3)
         torque[:, ir] = -np.asarray(kd_Nm_s_rad) * np.eye(3)
+        if rate_split is not None:  # the rate beta r + (alpha - beta) y
+            beta, alpha = float(rate_split[1]), float(rate_split[2]) if len(rate_split) > 2 else 1.0
+            torque[:, i_y] = (alpha - beta) * torque[:, ir]
+            torque[:, ir] *= beta
         rows = bd @ torque
         rows[:, ix] += ad
         p0 = propagate(rows, torque)
@@ -226,8 +240,21 @@ class SampledServoLoop:
         p0[i_f, i_f] += (1 - b) * np.eye(6)
         p0[irho, i_f] -= a * b / t * np.eye(6)  # f_k+1 - f_k = b (eps_k+1 - f_k)
         p0[irho, irho] += (1 - a) * np.eye(6)
+        u = propagate(-bd, -np.eye(3))  # U (size, 3): P(K) = P0 + U K V
+        if rate_split is not None:  # direct form II transposed on r_k+1 (its rows are final above)
+            bf, af = low_pass_coefficients(float(rate_split[0]), t)
+            eye3 = np.eye(3)
+            for m in (p0, u):
+                r_new = m[ir].copy()
+                m[i_y] = bf[0] * r_new
+                m[i_s1] = (bf[1] - af[1] * bf[0]) * r_new
+                m[i_s2] = (bf[2] - af[2] * bf[0]) * r_new
+            p0[i_y, i_s1] += eye3  # y_k+1 = b0 r_k+1 + s1_k
+            p0[i_s1, i_s1] += -af[1] * eye3  # s1_k+1 = b1 r - a1 y + s2_k
+            p0[i_s1, i_s2] += eye3
+            p0[i_s2, i_s1] += -af[2] * eye3  # s2_k+1 = b2 r - a2 y
         self.p0 = p0
-        self.input_map = propagate(-bd, -np.eye(3))  # U (size, 3): P(K) = P0 + U K V
+        self.input_map = u
         self.output_rows = np.zeros((6, size))  # V: rho_k
         self.output_rows[:, irho] = np.eye(6)
 

@@ -25,12 +25,14 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import FlexrobotError
 from .asmnn import ASMNN
 from .deflection import CompensatedReference
 from .payload_id import (DEFAULT_GAMMA_PREDICTION_1_S, DEFAULT_GAMMA_TRACKING, DEFAULT_MASS_RANGE_KG,
                          PayloadEstimator, ReferencePrediction)
 from .active_damping import StrainRateDamping
 from .rate_observer import DriveRateObserver
+from .torque_filter import SecondOrderLowPass
 
 #: The boundary layer of the switching term (rad/s), three times the ASMNN's: inside the layer k1 s / phi is a linear
 #: gain k1 / phi on s (60 1/s with the ASMNN's 0.05 rad/s, on top of k2 = 95 1/s) that feeds the encoders' rate
@@ -47,6 +49,35 @@ PLUS_BOUNDARY_LAYER_RAD_S = 0.15
 #: with 0.5 s, the platform's initial sag at t = 0; with 1 s the offsets' lag reaches the RMS for t >= 1 s; measured,
 #: docs/control.md).
 PLUS_COMPENSATION_RAMP_S = 0.5
+#: The servo's rate split (:meth:`ASMNNPlus.split_rate`): the crossover f_s (Hz) of the error rate's second-order
+#: low-pass and beta, the share of the rate kept above it. At t >= 1 s the links' tip vibration is the encoders' noise
+#: fed through the rate gain M0 (c + k2 + k1/phi) into the torque at 70-250 Hz; the split keeps the full gain below
+#: f_s (the tracking, the payload's low mode, the start transient) and beta of it above. beta = 0.5 at 30 Hz was the
+#: lowest share stable at every load: at k = 0 the first link pair on the sampled servo (73 Hz, zeta 0.24) loses its
+#: damping to the split (zeta 0.05 at beta = 0.3 on 20 Hz, and the loop rings; measured at k = 0 / 3 / 5, 1.6 s,
+#: docs/control.md). None: the sensors' rate at every frequency.
+PLUS_RATE_SPLIT_HZ = 30.0
+PLUS_RATE_SPLIT_HIGH = 0.5
+
+
+def servo_rate_split(params: dict):
+    """(f_s Hz, beta, alpha) of the rate split that an ASMNNPlus built with ``params`` runs, or None (for the design of
+    the strain-rate damping on the same sampled loop, :class:`~flexrobot.control.active_damping.SampledServoLoop`).
+
+    Parameters
+    ----------
+    params : dict
+        The controller's parameters (a RunSpec's ``gains``).
+
+    Examples
+    --------
+    >>> servo_rate_split({"rate_split_hz": 20.0, "rate_split_high": 0.3})
+    (20.0, 0.3, 1.0)
+    """
+    hz = params.get("rate_split_hz", PLUS_RATE_SPLIT_HZ)
+    if hz is None:
+        return None
+    return float(hz), float(params.get("rate_split_high", PLUS_RATE_SPLIT_HIGH)), float(params.get("rate_split_low", 1.0))
 
 
 class ASMNNPlus(ASMNN):
@@ -84,6 +115,13 @@ class ASMNNPlus(ASMNN):
     compensation_ramp_s : float
         The compensation's offsets enter over this time from t = 0
         (:class:`~flexrobot.control.deflection.CompensatedReference`, :data:`PLUS_COMPENSATION_RAMP_S`; 0: at once).
+    rate_split_hz : float or None
+        The crossover f_s (Hz) of the error rate's split (:meth:`split_rate`, :data:`PLUS_RATE_SPLIT_HZ`); None: the
+        sensors' rate at every frequency.
+    rate_split_high : float
+        beta in (0, 1]: the share of the error rate above f_s (:data:`PLUS_RATE_SPLIT_HIGH`).
+    rate_split_low : float
+        alpha > 0: the share below f_s (1: the sensors' rate; > 1 boosts the damping of the payload's low mode).
     **asmnn_kwargs
         The ASMNN's parameters (gains, weights, network, measurement, rate).
 
@@ -122,6 +160,8 @@ class ASMNNPlus(ASMNN):
                  gamma_tracking: float = DEFAULT_GAMMA_TRACKING, mass_range_kg=DEFAULT_MASS_RANGE_KG,
                  boundary_layer_rad_s=PLUS_BOUNDARY_LAYER_RAD_S, rate_observer_hz=None,
                  rate_observer_order: int = 3, compensation_ramp_s: float = PLUS_COMPENSATION_RAMP_S,
+                 rate_split_hz=PLUS_RATE_SPLIT_HZ, rate_split_high: float = PLUS_RATE_SPLIT_HIGH,
+                 rate_split_low: float = 1.0,
                  **asmnn_kwargs):
         super().__init__(reference, model, boundary_layer_rad_s=boundary_layer_rad_s, **asmnn_kwargs)
         self.observer = None if rate_observer_hz is None else DriveRateObserver(
@@ -137,6 +177,13 @@ class ASMNNPlus(ASMNN):
         if compensation is not None:
             self.reference = CompensatedReference(reference, compensation, self.payload_kg, compensation_ramp_s)
         self.damping = None if damping_gain is None else StrainRateDamping(damping_gain)
+        if not (np.isfinite(rate_split_high) and 0.0 < rate_split_high <= 1.0):
+            raise FlexrobotError(f"asmnn-plus: rate_split_high = {rate_split_high!r}: must be in (0, 1]")
+        if not (np.isfinite(rate_split_low) and rate_split_low > 0.0):
+            raise FlexrobotError(f"asmnn-plus: rate_split_low = {rate_split_low!r}: must be > 0")
+        self.rate_split = None if rate_split_hz is None else SecondOrderLowPass(rate_split_hz, 1.0 / self.control_rate_hz)
+        self.rate_split_high = float(rate_split_high)
+        self.rate_split_low = float(rate_split_low)
         self.reset()
 
     def payload_kg(self) -> float:
@@ -194,6 +241,8 @@ class ASMNNPlus(ASMNN):
         super().reset()
         if getattr(self, "observer", None) is not None:
             self.observer.state = None
+        if getattr(self, "rate_split", None) is not None:
+            self.rate_split.state = None
         if getattr(self, "estimator", None) is not None:
             self.estimator.reset()
         self._tau_held = None
@@ -331,6 +380,8 @@ class ASMNNPlus(ASMNN):
                                   self.regressor(t_s), self.last_s)
         if self.observer is not None:  # the sliding law and the network; the estimator keeps the sensors' rate
             measurement = self.observed(measurement)  # (the observer's holds the model's own m_hat)
+        if self.rate_split is not None:
+            measurement = self.split_rate(measurement)
         tau = super().torque(t_s, measurement)
         m = self.payload_kg()
         if self.regressor is not None and m:
@@ -342,6 +393,46 @@ class ASMNNPlus(ASMNN):
             self._acceleration = self.model_acceleration(t_s, tau, m)
         self.payload_log.append(m)
         return tau
+
+    def split_rate(self, measurement):
+        """``measurement`` with the error rate e_dot replaced by beta e_dot + (alpha - beta) L(e_dot), L the second-order
+        Butterworth low-pass at f_s (:class:`~flexrobot.control.torque_filter.SecondOrderLowPass`, started at rest on
+        the first sample), and the drive rate moved by as much: the sliding law and the network see alpha times the
+        rate below f_s (alpha = 1 by default: the full rate) and beta of it above. The error rate, not the drive rate, is filtered: the reference's rate then
+        passes without the filter's lag (filtering theta_dot lagged the circle's rate and left 0.05 mm in X).
+
+        Parameters
+        ----------
+        measurement : Measurement
+            As the sensors (or the rate observer) formed it.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> from flexrobot.sensors import Measurement
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> plus = ASMNNPlus(reference, RigidModel(default_config()), rate_split_hz=30.0, rate_split_high=0.5)
+        >>> theta, theta_dot, _ = reference.joint(0.0)
+        >>> steady = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.full(3, 0.01))
+        >>> plus.split_rate(steady).error_dot_rad_s   # a constant rate passes (rad/s)
+        array([0.01, 0.01, 0.01])
+        >>> flip = Measurement(0.0, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.full(3, -0.01))
+        >>> bool(np.all(plus.split_rate(flip).error_dot_rad_s > -0.01))   # a jump: beta of it at once
+        True
+        """
+        from dataclasses import replace
+
+        rate = np.asarray(measurement.error_dot_rad_s, dtype=float)
+        if self.rate_split.state is None:
+            self.rate_split.reset(rate)
+        low = self.rate_split.update(rate)
+        new = self.rate_split_high * rate + (self.rate_split_low - self.rate_split_high) * low
+        return replace(measurement, error_dot_rad_s=new, theta1_dot_rad_s=measurement.theta1_dot_rad_s + new - rate)
 
     def model_acceleration(self, t_s: float, tau, payload_kg: float) -> np.ndarray:
         """The drive accelerations (3,), rad/s^2, that the model (nominal + m_hat, the network's tau_d) predicts

@@ -125,6 +125,9 @@ CONTROLLERS = {
     "asmnn-plus-no-network": ControllerSpec(ASMNNPlus, "ablation of asmnn-plus: no network (tau_d = 0)",
                                             fixed={"use_network": False}, locked=("use_network",),
                                             needs=tuple(n for n in _PLUS if n != "pretraining"), kind="ablation"),
+    "asmnn-plus-no-split": ControllerSpec(ASMNNPlus, "ablation of asmnn-plus: the sensors' rate at every frequency "
+                                          "(no rate split)", fixed={"rate_split_hz": None}, locked=("rate_split_hz",),
+                                          needs=_PLUS, kind="ablation"),
     "asmnn-plus-shaped": ControllerSpec(ASMNNPlus, "asmnn-plus with a ZV shaper of the reference at the first mode",
                                         fixed={"input_shaper": "zv"}, needs=_PLUS, kind="ablation"),
     "smc-id": ControllerSpec(ASMNNPlus, "sliding mode + payload identification alone", fixed={"use_network": False},

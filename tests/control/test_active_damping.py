@@ -100,3 +100,19 @@ def test_sampled_loop_with_the_rate_split_is_the_python_control_closure(split, s
     z = np.linalg.eigvals(loop.p0)
     assert max(np.min(np.abs(z - p)) for p in poles) < 1e-9
     assert (np.max(np.abs(z)) < 1.0) == stable  # the low-frequency boost on 20 Hz / 0.3 loses the unloaded loop
+
+
+@pytest.mark.slow
+def test_design_on_the_split_servo_damps_its_lightly_damped_pair(loop_parts):
+    """On the servo with the rate split the loop has well-damped filter modes beside the links' pair, which the
+    feedback reaches far better; the design still targets a lightly damped mode (zeta < 0.3) and raises its
+    damping (its eigenvalue followed as the gain grows), with the gain margin of 2."""
+    from flexrobot.control.active_damping import LIGHT_DAMPING
+
+    lin, link = loop_parts
+    loop = SampledServoLoop(lin, link, *SERVO, 1e-3, 200.0, 500.0, rate_split=(30.0, 0.5))
+    gain, mode, limit, g = design_strain_damping(loop)
+    z, _, _, _ = loop.modes(np.zeros((3, 6)))
+    zeta0 = damping_ratio(z[mode], loop.period_s)
+    assert zeta0 < LIGHT_DAMPING and g > 0.0 and g <= 0.5 * limit
+    assert _tracked_damping(loop, gain, z[mode]) > zeta0 + 0.01

@@ -67,11 +67,12 @@ def test_rate_split_passes_the_full_rate_below_and_beta_above(f_hz):
 
 
 def test_rate_split_rows_and_the_servo_the_damping_is_designed_on():
-    from flexrobot.control.asmnn_plus import PLUS_RATE_SPLIT_HIGH, PLUS_RATE_SPLIT_HZ, servo_rate_split
+    from flexrobot.control.asmnn_plus import PLUS_SPLIT_HIGH, PLUS_SPLIT_HZ, servo_rate_split
 
-    assert servo_rate_split({}) == (PLUS_RATE_SPLIT_HZ, PLUS_RATE_SPLIT_HIGH, 1.0)
-    row = CONTROLLERS["asmnn-plus-no-split"]
-    assert servo_rate_split(dict(row.fixed)) is None and "rate_split_hz" in row.locked and row.kind == "ablation"
+    assert servo_rate_split({}) is None
+    row = CONTROLLERS["asmnn-plus-split"]
+    assert servo_rate_split(dict(row.fixed)) == (PLUS_SPLIT_HZ, PLUS_SPLIT_HIGH, 1.0)
+    assert "damping" not in row.needs and row.kind == "controller"
     from flexrobot.config import default_config
     from flexrobot.control import Reference
     from flexrobot.control.asmnn_plus import ASMNNPlus
@@ -80,5 +81,6 @@ def test_rate_split_rows_and_the_servo_the_damping_is_designed_on():
     from flexrobot.trajectories import paper_circle
 
     reference = Reference(Kinematics(default_config()), paper_circle())
-    with pytest.raises(FlexrobotError, match="rate_split_high"):
-        ASMNNPlus(reference, RigidModel(default_config()), rate_split_high=0.0)
+    for bad in ({"rate_split_high": 0.0}, {"rate_split_low": -1.0}):
+        with pytest.raises(FlexrobotError, match=next(iter(bad))):
+            ASMNNPlus(reference, RigidModel(default_config()), **bad)

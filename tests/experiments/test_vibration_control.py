@@ -40,7 +40,7 @@ class FakeRuns:
 
     def run(self, name, load, **fields):
         self.asked.append((name, float(load), tuple(sorted(fields.items()))))
-        if name == "asmnn-plus":
+        if name in vc.CANDIDATES:
             return _run(self.plus_error_mm, 1.0, payload_kg=float(load) * self.config.total_link_mass_kg)
         return _run(0.1, 10.0)
 
@@ -52,7 +52,8 @@ class FakeRuns:
 def fake(tmp_path):
     def make(plus_error_mm):
         runs = FakeRuns(tmp_path, plus_error_mm)
-        _run(0.01, 1.0, payload_kg=43.2).save(_case_dir(runs.dir, vc.pick_and_place_spec(runs)), plots=False)
+        for name in vc.CANDIDATES:
+            _run(0.01, 1.0, payload_kg=43.2).save(_case_dir(runs.dir, vc.pick_and_place_spec(runs, name)), plots=False)
         (tmp_path / "figures").mkdir(exist_ok=True)
         return runs
     return make
@@ -62,18 +63,20 @@ def test_the_sections_read_the_report_s_own_paper_circle_cases(tmp_path):
     runs = ControlRuns(tmp_path, progress=False)
     report_keys = {canonical(spec).key() for grid in runs.groups().values() for _, spec in grid}
     mine = [canonical(spec) for spec in vc.specs(runs)]
-    assert all(spec.key() in report_keys for spec in mine[:-1])  # nothing new but the pick-and-place case
-    assert mine[-1].key() not in report_keys and mine[-1].load == vc.PICK_LOAD
+    n = len(vc.CANDIDATES)
+    assert all(spec.key() in report_keys for spec in mine[:-n])  # nothing new but the pick-and-place cases
+    assert all(spec.key() not in report_keys and spec.load == vc.PICK_LOAD for spec in mine[-n:])
+    assert [spec.controller for spec in mine[-n:]] == list(vc.CANDIDATES)
 
 
 @pytest.mark.slow
 def test_targets_met_and_missed_follow_the_figures(fake, tmp_path):
     md = vc.targets_section(tmp_path, fake(0.01))  # 10 um error, 1 um tips: every target met
-    assert "missed" not in md and md.count("**met**") == 3 * 4 + 1
+    assert "missed" not in md and md.count("**met**") == len(vc.CANDIDATES) * (3 * 4 + 1)
     assert (tmp_path / "figures" / "vibration_control_payload.png").is_file()
     md = vc.targets_section(tmp_path, fake(0.2))  # 0.2 mm error: RMS and max worse than the references
     assert md.count("RMS t ≥ 1 s") >= 3 and "**missed**" in md
-    k3 = [line for line in md.splitlines() if line.startswith("* k = 3")][0]
+    k3 = [line for line in md.splitlines() if line.startswith("  * k = 3")][0]
     assert k3.endswith("**missed**.")  # RMS 0.141 mm > 0.05 mm
 
 

@@ -492,15 +492,17 @@ def design_strain_damping(loop: SampledServoLoop, mode="first", gain: float | No
     elif mode == "first":
         gains = np.array([np.linalg.norm(left[k] @ loop.input_map) * np.linalg.norm(loop.output_rows @ right[:, k])
                           for k in range(len(s))])
-        light = np.nonzero((zeta < LIGHT_DAMPING) & (gains >= REACH * gains.max()))[0]
+        lightly = zeta < LIGHT_DAMPING  # the reach is measured among these (a servo with a rate filter has
+        # well-damped filter modes near the links' pair that the feedback reaches far better: 61-67 Hz, zeta ~1)
+        light = np.nonzero(lightly & (gains >= REACH * gains[lightly].max(initial=0.0)))[0]
         if not len(light):
             raise FlexrobotError(f"strain damping: no oscillatory mode damped less than {LIGHT_DAMPING}")
         mode = int(light[0])
     f_target = abs(s[mode])
-    band = np.nonzero(np.abs(np.abs(s) - f_target) < BAND * f_target)[0]
+    band = np.nonzero((np.abs(np.abs(s) - f_target) < BAND * f_target) & ((zeta < LIGHT_DAMPING) | (np.arange(len(s)) == mode)))[0]
     reach = {k: np.linalg.norm(left[k] @ loop.input_map) * np.linalg.norm(loop.output_rows @ right[:, k]) for k in band}
-    # the band's modes the feedback reaches (the others, e.g. the 78 Hz mode the drives barely move, are left out
-    # of the direction and of the band's damping measure)
+    # the band's lightly damped modes the feedback reaches (the others, e.g. the 78 Hz mode the drives barely move,
+    # or the well-damped modes of the rate split's filter, are left out of the direction and of the damping measure)
     group = [k for k in band if reach[k] >= REACH * max(reach.values())]
     direction = np.zeros((3, 6))
     for k in group:

@@ -49,16 +49,15 @@ PLUS_BOUNDARY_LAYER_RAD_S = 0.15
 #: with 0.5 s, the platform's initial sag at t = 0; with 1 s the offsets' lag reaches the RMS for t >= 1 s; measured,
 #: docs/control.md).
 PLUS_COMPENSATION_RAMP_S = 0.5
-#: The servo's rate split (:meth:`ASMNNPlus.split_rate`): the crossover f_s (Hz) of the error rate's second-order
-#: low-pass and beta, the share of the rate kept above it. At t >= 1 s the links' tip vibration is the encoders' noise
-#: fed through the rate gain M0 (c + k2 + k1/phi) into the torque at 70-250 Hz; the split keeps the full gain below
-#: f_s (the tracking, the payload's low mode, the start transient) and beta of it above. beta = 0.5 at 30 Hz was the
-#: lowest share stable at every load: at k = 0 the first link pair on the sampled servo (73 Hz, zeta 0.24) loses its
-#: damping to the split (zeta 0.05 at beta = 0.3 on 20 Hz, and the loop rings; measured at k = 0 / 3 / 5, 1.6 s,
-#: docs/control.md). None: the sensors' rate at every frequency.
-PLUS_RATE_SPLIT_HZ = 30.0
-PLUS_RATE_SPLIT_HIGH = 0.5
-
+#: The error-rate split of ``asmnn-plus-split`` (:meth:`ASMNNPlus.split_rate`): the crossover f_s (Hz) of the error
+#: rate's second-order low-pass and beta, the share of the rate kept above it. At t >= 1 s the links' tip vibration is
+#: the encoders' noise fed through the rate gain M0 (c + k2 + k1/phi) into the torque at 70-250 Hz; the split keeps
+#: the full gain below f_s (the tracking, the payload's low mode, the start transient) and beta of it above.
+#: Measured on the paper circle (pi s, k = 0 / 3 / 5, tips in um; docs/control.md): 30 Hz / 0.5: 3.28 / 4.10 / 4.24
+#: with the max Y error below the ASMNN's at every load; 20-25 Hz / 0.4 lower the tips by 10 % but ring the
+#: unloaded robot's start transient (max Y 1.2-1.5 mm against 0.84); 40 Hz / 0.5: 3.77 / 4.48 / 4.62.
+PLUS_SPLIT_HZ = 30.0
+PLUS_SPLIT_HIGH = 0.5
 
 def servo_rate_split(params: dict):
     """(f_s Hz, beta, alpha) of the rate split that an ASMNNPlus built with ``params`` runs, or None (for the design of
@@ -74,10 +73,10 @@ def servo_rate_split(params: dict):
     >>> servo_rate_split({"rate_split_hz": 20.0, "rate_split_high": 0.3})
     (20.0, 0.3, 1.0)
     """
-    hz = params.get("rate_split_hz", PLUS_RATE_SPLIT_HZ)
+    hz = params.get("rate_split_hz")
     if hz is None:
         return None
-    return float(hz), float(params.get("rate_split_high", PLUS_RATE_SPLIT_HIGH)), float(params.get("rate_split_low", 1.0))
+    return float(hz), float(params.get("rate_split_high", 1.0)), float(params.get("rate_split_low", 1.0))
 
 
 class ASMNNPlus(ASMNN):
@@ -116,10 +115,10 @@ class ASMNNPlus(ASMNN):
         The compensation's offsets enter over this time from t = 0
         (:class:`~flexrobot.control.deflection.CompensatedReference`, :data:`PLUS_COMPENSATION_RAMP_S`; 0: at once).
     rate_split_hz : float or None
-        The crossover f_s (Hz) of the error rate's split (:meth:`split_rate`, :data:`PLUS_RATE_SPLIT_HZ`); None: the
-        sensors' rate at every frequency.
+        The crossover f_s (Hz) of the error rate's split (:meth:`split_rate`; ``asmnn-plus-split``:
+        :data:`PLUS_SPLIT_HZ`); None: the sensors' rate at every frequency.
     rate_split_high : float
-        beta in (0, 1]: the share of the error rate above f_s (:data:`PLUS_RATE_SPLIT_HIGH`).
+        beta in (0, 1]: the share of the error rate above f_s (``asmnn-plus-split``: :data:`PLUS_SPLIT_HIGH`).
     rate_split_low : float
         alpha > 0: the share below f_s (1: the sensors' rate; > 1 boosts the damping of the payload's low mode).
     **asmnn_kwargs
@@ -160,7 +159,7 @@ class ASMNNPlus(ASMNN):
                  gamma_tracking: float = DEFAULT_GAMMA_TRACKING, mass_range_kg=DEFAULT_MASS_RANGE_KG,
                  boundary_layer_rad_s=PLUS_BOUNDARY_LAYER_RAD_S, rate_observer_hz=None,
                  rate_observer_order: int = 3, compensation_ramp_s: float = PLUS_COMPENSATION_RAMP_S,
-                 rate_split_hz=PLUS_RATE_SPLIT_HZ, rate_split_high: float = PLUS_RATE_SPLIT_HIGH,
+                 rate_split_hz=None, rate_split_high: float = 1.0,
                  rate_split_low: float = 1.0,
                  **asmnn_kwargs):
         super().__init__(reference, model, boundary_layer_rad_s=boundary_layer_rad_s, **asmnn_kwargs)

@@ -28,7 +28,7 @@ from types import MappingProxyType
 
 from ..errors import FlexrobotError
 from .asmnn import ASMNN
-from .asmnn_plus import ASMNNPlus
+from .asmnn_plus import PLUS_SPLIT_HIGH, PLUS_SPLIT_HZ, ASMNNPlus
 from .base import check_rate
 from .ctc import ComputedTorqueController
 from .feedforward import FeedforwardController
@@ -125,9 +125,10 @@ CONTROLLERS = {
     "asmnn-plus-no-network": ControllerSpec(ASMNNPlus, "ablation of asmnn-plus: no network (tau_d = 0)",
                                             fixed={"use_network": False}, locked=("use_network",),
                                             needs=tuple(n for n in _PLUS if n != "pretraining"), kind="ablation"),
-    "asmnn-plus-no-split": ControllerSpec(ASMNNPlus, "ablation of asmnn-plus: the sensors' rate at every frequency "
-                                          "(no rate split)", fixed={"rate_split_hz": None}, locked=("rate_split_hz",),
-                                          needs=_PLUS, kind="ablation"),
+    "asmnn-plus-split": ControllerSpec(ASMNNPlus, "asmnn-plus with the error rate split (the full rate below 30 Hz, "
+                                       "half above) and without the strain-rate damping (the two together diverged)",
+                                       fixed={"rate_split_hz": PLUS_SPLIT_HZ, "rate_split_high": PLUS_SPLIT_HIGH},
+                                       needs=tuple(n for n in _PLUS if n != "damping"), kind="controller"),
     "asmnn-plus-shaped": ControllerSpec(ASMNNPlus, "asmnn-plus with a ZV shaper of the reference at the first mode",
                                         fixed={"input_shaper": "zv"}, needs=_PLUS, kind="ablation"),
     "smc-id": ControllerSpec(ASMNNPlus, "sliding mode + payload identification alone", fixed={"use_network": False},

@@ -44,6 +44,8 @@ CONTROLLERS = tuple(n for n, row in REGISTRY.items() if row.cls is ASMNNPlus)
 REFERENCES = (("asmnn (pretrained at the load)", "asmnn", {"pretraining_load": None}), ("pid-ff", "pid-ff", {}))
 PICK_AND_PLACE = Path(__file__).resolve().parents[3] / "examples" / "trajectories" / "pick_and_place.csv"
 PICK_LOAD = 4.0
+#: The rows held against the issue's targets (each also on the pick-and-place file).
+CANDIDATES = ("asmnn-plus", "asmnn-plus-split")
 
 #: The payload estimate is "settled" within 5 % of its final value or this (kg), whichever is larger.
 SETTLE_BAND_KG = 0.5
@@ -109,7 +111,7 @@ def specs(runs: ControlRuns) -> list:
     --------
     >>> import tempfile
     >>> all_specs = specs(ControlRuns(tempfile.mkdtemp(), progress=False))
-    >>> len(all_specs) == 3 * (len(CONTROLLERS) + len(REFERENCES)) + 1   # three loads
+    >>> len(all_specs) == 3 * (len(CONTROLLERS) + len(REFERENCES)) + len(CANDIDATES)   # three loads
     True
     """
     out = []
@@ -119,7 +121,7 @@ def specs(runs: ControlRuns) -> list:
         for _, name, fields in REFERENCES:
             out += [spec for _, spec in cases(replace(runs.base, **fields), controller=[name], load=[float(k)],
                                               mass_error=[MASS_ERROR])]
-    return [canonical(spec) for spec in out + [pick_and_place_spec(runs)]]
+    return [canonical(spec) for spec in out + [pick_and_place_spec(runs, name) for name in CANDIDATES]]
 
 
 def figures(res) -> dict:
@@ -149,9 +151,9 @@ def figures(res) -> dict:
     return row
 
 
-def _pick(runs: ControlRuns):
+def _pick(runs: ControlRuns, controller: str = "asmnn-plus"):
     """The pick-and-place run (computed into the report's sweep directory if it is not there yet)."""
-    return runs.results(pick_and_place_spec(runs))
+    return runs.results(pick_and_place_spec(runs, controller))
 
 
 def _v(x, d=3):
@@ -217,42 +219,53 @@ def targets_section(out, runs: ControlRuns) -> str:
         for (label, kk), r in rows.items():
             if kk == k:
                 lines.append(_row(label, k, "paper circle", r, _payload_kg(runs, k) if "payload_kg" in r else None))
-    pick_res = _pick(runs)
-    pick = figures(pick_res)
-    lines.append(_row("asmnn-plus", PICK_LOAD, "pick-and-place", pick, _payload_kg(runs, PICK_LOAD)))
+    pick_res = {name: _pick(runs, name) for name in CANDIDATES}
+    picks = {name: figures(res) for name, res in pick_res.items()}
+    for name in CANDIDATES:
+        lines.append(_row(name, PICK_LOAD, "pick-and-place", picks[name], _payload_kg(runs, PICK_LOAD)))
     lines += ["", f"(Pick-and-place: `{PICK_AND_PLACE.name}`, {runs.settings.t_pick_and_place_s:g} s, k = {PICK_LOAD:g}, a load no network "
               "was pretrained on; nothing was tuned on this file.)", "", "Targets:"]
     today, pid = REFERENCES[0][0], REFERENCES[1][0]
-    for k in runs.settings.loads:
-        plus, asmnn, pidr = rows[("asmnn-plus", k)], rows[(today, k)], rows[(pid, k)]
-        ok = bool(np.all(plus["tail_rms_mm"] < TARGET_TAIL_RMS_MM))
-        lines.append(f"* k = {k:g}: RMS t ≥ 1 s {_v(plus['tail_rms_mm'])} mm, target < {TARGET_TAIL_RMS_MM} on every "
-                     f"axis: **{'met' if ok else 'missed'}**.")
-        ok = bool(np.all(plus["max_mm"] <= asmnn["max_mm"] * 1.0001))
-        lines.append(f"  Max {_v(plus['max_mm'])} mm vs today's ASMNN {_v(asmnn['max_mm'])}: **{'met' if ok else 'missed'}**.")
-        for key, what in (("platform_vib_um", "platform"), ("tip_vib_um", "tips")):
-            ok = plus[key] <= 0.5 * asmnn[key] and plus[key] <= pidr[key]
-            lines.append(f"  Residual vibration ({what}) {plus[key]:.2f} µm vs ≤ ½ today's ASMNN's {asmnn[key]:.2f} and "
-                         f"≤ pid-ff's {pidr[key]:.2f}: **{'met' if ok else 'missed'}**.")
-    ok = bool(np.all(pick["tail_rms_mm"] < TARGET_PICK_RMS_MM) and np.all(pick["max_mm"] < TARGET_PICK_MAX_MM))
-    lines.append(f"* Pick-and-place at k = {PICK_LOAD:g}: RMS t ≥ 1 s {_v(pick['tail_rms_mm'])} mm "
-                 f"(< {TARGET_PICK_RMS_MM}), max {_v(pick['max_mm'])} mm (< {TARGET_PICK_MAX_MM}): "
-                 f"**{'met' if ok else 'missed'}**.")
+    for name in CANDIDATES:
+        lines.append(f"* `{name}`:")
+        for k in runs.settings.loads:
+            plus, asmnn, pidr = rows[(name, k)], rows[(today, k)], rows[(pid, k)]
+            ok = bool(np.all(plus["tail_rms_mm"] < TARGET_TAIL_RMS_MM))
+            lines.append(f"  * k = {k:g}: RMS t ≥ 1 s {_v(plus['tail_rms_mm'])} mm, target < {TARGET_TAIL_RMS_MM} on "
+                         f"every axis: **{'met' if ok else 'missed'}**.")
+            ok = bool(np.all(plus["max_mm"] <= asmnn["max_mm"] * 1.0001))
+            lines.append(f"    Max {_v(plus['max_mm'])} mm vs today's ASMNN {_v(asmnn['max_mm'])}: "
+                         f"**{'met' if ok else 'missed'}**.")
+            for key, what in (("platform_vib_um", "platform"), ("tip_vib_um", "tips")):
+                ok = plus[key] <= 0.5 * asmnn[key] and plus[key] <= pidr[key]
+                lines.append(f"    Residual vibration ({what}) {plus[key]:.2f} µm vs ≤ ½ today's ASMNN's {asmnn[key]:.2f} "
+                             f"and ≤ pid-ff's {pidr[key]:.2f}: **{'met' if ok else 'missed'}**.")
+        pick = picks[name]
+        ok = bool(np.all(pick["tail_rms_mm"] < TARGET_PICK_RMS_MM) and np.all(pick["max_mm"] < TARGET_PICK_MAX_MM))
+        lines.append(f"  * Pick-and-place at k = {PICK_LOAD:g}: RMS t ≥ 1 s {_v(pick['tail_rms_mm'])} mm "
+                     f"(< {TARGET_PICK_RMS_MM}), max {_v(pick['max_mm'])} mm (< {TARGET_PICK_MAX_MM}): "
+                     f"**{'met' if ok else 'missed'}**.")
     lines += ["", "Where the residual vibration comes from (measured, docs/control.md): at t ≥ 1 s the tip vibration of "
               "the stiff loops is the sensors' noise fed through the feedback gains into the torque, most of its power "
               "above 150 Hz (the links' higher modes), beyond the drives' reach for damping; without sensor noise "
               "it is 1.3 µm for the sliding loop with or without identification (7.1 and 16 µm with noise). A "
               "model-based drive-rate observer in place of the differenced encoders (an option of asmnn-plus, "
               "`rate_observer_hz`) cuts that noise but also the servo's collocated damping of the links' modes, "
-              "which lies in the same band: 8.9–3990 µm at k = 3 against 6.7 µm (docs/control.md)."]
+              "which lies in the same band: 8.9–3990 µm at k = 3 against 6.7 µm; so does a steady-state Kalman filter. "
+              "`asmnn-plus-split` splits the error rate instead: the full rate below 30 Hz, half of it above, which "
+              "keeps the links' first pair damped and halves the noise torque at 70–250 Hz (tips −34 to −39 %); the "
+              "strain-rate damping does not combine with it (every combination diverged). The platform's residual "
+              "vibration is not noise: it is the drives' Coulomb friction reversing (each drive twice per revolution), "
+              "which rings the payload's low mode on the servo (5–10 Hz) (docs/control.md)."]
     fig, ax = subplots(1, 1, figsize=(8, 4))
     for k in runs.settings.loads:
         r = runs.run("asmnn-plus", k)
         if "payload_estimate_kg" in r.extra:
             line, = ax.plot(r.t_s, r.extra["payload_estimate_kg"], lw=1.0, label=f"paper circle, k = {k:g}")
             ax.axhline(_payload_kg(runs, k), color=line.get_color(), ls=":", lw=0.8)
-    if "payload_estimate_kg" in pick_res.extra:
-        line, = ax.plot(pick_res.t_s, pick_res.extra["payload_estimate_kg"], lw=1.0, label=f"pick-and-place, k = {PICK_LOAD:g}")
+    if "payload_estimate_kg" in pick_res["asmnn-plus"].extra:
+        line, = ax.plot(pick_res["asmnn-plus"].t_s, pick_res["asmnn-plus"].extra["payload_estimate_kg"], lw=1.0,
+                        label=f"pick-and-place, k = {PICK_LOAD:g}")
         ax.axhline(_payload_kg(runs, PICK_LOAD), color=line.get_color(), ls=":", lw=0.8)
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("payload estimate m̂ (kg); dotted: true")
@@ -267,7 +280,8 @@ def targets_section(out, runs: ControlRuns) -> str:
 #: The with / without curves of the tip-deflection figures: (label, registry name, RunSpec fields, line style).
 WITH_WITHOUT = (("today's ASMNN (pretrained at the load)", "asmnn", {"pretraining_load": None}, "--"),
                 ("asmnn-plus without the damping", "asmnn-plus-no-damping", {}, ":"),
-                ("asmnn-plus", "asmnn-plus", {}, "-"))
+                ("asmnn-plus", "asmnn-plus", {}, "-"),
+                ("asmnn-plus-split", "asmnn-plus-split", {}, "-."))
 
 
 def tip_section(out, runs: ControlRuns) -> str:

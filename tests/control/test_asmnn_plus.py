@@ -67,11 +67,12 @@ def test_rate_split_passes_the_full_rate_below_and_beta_above(f_hz):
 
 
 def test_rate_split_rows_and_the_servo_the_damping_is_designed_on():
-    from flexrobot.control.asmnn_plus import PLUS_SPLIT_HIGH, PLUS_SPLIT_HZ, servo_rate_split
+    from flexrobot.control.asmnn_plus import PLUS_SPLIT_BOOST_MAX, PLUS_SPLIT_HIGH, PLUS_SPLIT_HZ, servo_rate_split
 
     assert servo_rate_split({}) is None
     row = CONTROLLERS["asmnn-plus-split"]
     assert servo_rate_split(dict(row.fixed)) == (PLUS_SPLIT_HZ, PLUS_SPLIT_HIGH, 1.0)
+    assert row.fixed["payload_boost_max"] == PLUS_SPLIT_BOOST_MAX > 1.0
     assert "damping" not in row.needs and row.kind == "controller"
     from flexrobot.config import default_config
     from flexrobot.control import Reference
@@ -81,6 +82,35 @@ def test_rate_split_rows_and_the_servo_the_damping_is_designed_on():
     from flexrobot.trajectories import paper_circle
 
     reference = Reference(Kinematics(default_config()), paper_circle())
-    for bad in ({"rate_split_high": 0.0}, {"rate_split_low": -1.0}):
+    for bad in ({"rate_split_high": 0.0}, {"rate_split_low": -1.0}, {"payload_boost_max": 0.5}):
         with pytest.raises(FlexrobotError, match=next(iter(bad))):
             ASMNNPlus(reference, RigidModel(default_config()), **bad)
+
+
+def test_the_low_frequency_boost_follows_the_identified_payload_s_inertia():
+    """alpha = min(boost_max, sqrt(tr(M0 + m M_p) / tr M0)): 1 without payload, capped with a heavy one, and in
+    between the ratio of the rigid model's inertias with and without that payload (an independent model)."""
+    from flexrobot.config import default_config
+    from flexrobot.control import Reference, Tau0Table
+    from flexrobot.control.asmnn_plus import ASMNNPlus
+    from flexrobot.control.payload_id import PayloadRegressor
+    from flexrobot.inverse_dynamics import RigidModel
+    from flexrobot.kinematics import Kinematics
+    from flexrobot.trajectories import paper_circle
+
+    cfg = default_config()
+    reference = Reference(Kinematics(cfg), paper_circle())
+    regressor = Tau0Table(reference, PayloadRegressor(cfg))
+
+    def share(m_kg):
+        plus = ASMNNPlus(reference, RigidModel(cfg), regressor=regressor, payload_kg=m_kg, rate_split_hz=30.0,
+                         payload_boost_max=1.5)
+        return plus.low_share(0.4)
+
+    assert share(0.0) == 1.0 and share(54.0) == 1.5
+    k = 0.05  # x the links' mass: a light payload, below the cap
+    theta = reference.joint(0.4)[0]
+    loaded, empty = RigidModel(cfg.with_load(k)).mass_matrix(theta), RigidModel(cfg).mass_matrix(theta)
+    expected = np.sqrt(np.trace(loaded) / np.trace(empty))
+    assert 1.0 < expected < 1.5
+    assert share(k * cfg.total_link_mass_kg) == pytest.approx(expected, rel=1e-3)

@@ -58,6 +58,10 @@ PLUS_COMPENSATION_RAMP_S = 0.5
 #: unloaded robot's start transient (max Y 1.2-1.5 mm against 0.84); 40 Hz / 0.5: 3.77 / 4.48 / 4.62.
 PLUS_SPLIT_HZ = 30.0
 PLUS_SPLIT_HIGH = 0.5
+#: The payload-scheduled boost of the rate below f_s (:meth:`ASMNNPlus.low_share`): at most 1.5 (the unloaded robot
+#: rings with a fixed 1.5: max Y 1.43 mm at k = 0; the loaded one gains: platform 1.19 / 1.13 um at k = 3 / 5
+#: against 1.57 / 2.16 without, measured on the paper circle, pi s, docs/control.md).
+PLUS_SPLIT_BOOST_MAX = 1.5
 
 def servo_rate_split(params: dict):
     """(f_s Hz, beta, alpha) of the rate split that an ASMNNPlus built with ``params`` runs, or None (for the design of
@@ -121,6 +125,11 @@ class ASMNNPlus(ASMNN):
         beta in (0, 1]: the share of the error rate above f_s (``asmnn-plus-split``: :data:`PLUS_SPLIT_HIGH`).
     rate_split_low : float
         alpha > 0: the share below f_s (1: the sensors' rate; > 1 boosts the damping of the payload's low mode).
+    payload_boost_max : float
+        >= 1: alpha is further multiplied by min(this, sqrt(tr(M0 + m_hat M_p) / tr M0)) (:meth:`low_share`): the
+        boost grows with the identified payload's inertia (the payload mode's damping ratio falls as
+        1/sqrt(inertia) under a fixed rate gain) and is 1 without payload; 1: off (``asmnn-plus-split``:
+        :data:`PLUS_SPLIT_BOOST_MAX`).
     **asmnn_kwargs
         The ASMNN's parameters (gains, weights, network, measurement, rate).
 
@@ -160,7 +169,7 @@ class ASMNNPlus(ASMNN):
                  boundary_layer_rad_s=PLUS_BOUNDARY_LAYER_RAD_S, rate_observer_hz=None,
                  rate_observer_order: int = 3, compensation_ramp_s: float = PLUS_COMPENSATION_RAMP_S,
                  rate_split_hz=None, rate_split_high: float = 1.0,
-                 rate_split_low: float = 1.0,
+                 rate_split_low: float = 1.0, payload_boost_max: float = 1.0,
                  **asmnn_kwargs):
         super().__init__(reference, model, boundary_layer_rad_s=boundary_layer_rad_s, **asmnn_kwargs)
         self.observer = None if rate_observer_hz is None else DriveRateObserver(
@@ -183,6 +192,9 @@ class ASMNNPlus(ASMNN):
         self.rate_split = None if rate_split_hz is None else SecondOrderLowPass(rate_split_hz, 1.0 / self.control_rate_hz)
         self.rate_split_high = float(rate_split_high)
         self.rate_split_low = float(rate_split_low)
+        if not (np.isfinite(payload_boost_max) and payload_boost_max >= 1.0):
+            raise FlexrobotError(f"asmnn-plus: payload_boost_max = {payload_boost_max!r}: must be >= 1")
+        self.payload_boost_max = float(payload_boost_max)
         self.reset()
 
     def payload_kg(self) -> float:
@@ -380,7 +392,7 @@ class ASMNNPlus(ASMNN):
         if self.observer is not None:  # the sliding law and the network; the estimator keeps the sensors' rate
             measurement = self.observed(measurement)  # (the observer's holds the model's own m_hat)
         if self.rate_split is not None:
-            measurement = self.split_rate(measurement)
+            measurement = self.split_rate(measurement, self.low_share(t_s))
         tau = super().torque(t_s, measurement)
         m = self.payload_kg()
         if self.regressor is not None and m:
@@ -393,7 +405,35 @@ class ASMNNPlus(ASMNN):
         self.payload_log.append(m)
         return tau
 
-    def split_rate(self, measurement):
+    def low_share(self, t_s: float) -> float:
+        """alpha now: ``rate_split_low`` times min(``payload_boost_max``, sqrt(tr(M0 + m_hat M_p) / tr M0)) (M0, M_p at
+        the reference; 1 without identification or with ``payload_boost_max`` = 1).
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> ASMNNPlus(reference, RigidModel(default_config()), rate_split_hz=30.0, payload_boost_max=1.5).low_share(0.0)
+        1.0
+        """
+        boost = 1.0
+        m = self.payload_kg()
+        if self.payload_boost_max > 1.0 and self.regressor is not None and m > 0.0:
+            inertia = self.tau0.inertia(t_s)
+            ratio = np.trace(inertia + m * self.regressor.inertia(t_s)) / np.trace(inertia)
+            boost = min(self.payload_boost_max, float(np.sqrt(ratio)))
+        return self.rate_split_low * boost
+
+    def split_rate(self, measurement, low_share: float | None = None):
         """``measurement`` with the error rate e_dot replaced by beta e_dot + (alpha - beta) L(e_dot), L the second-order
         Butterworth low-pass at f_s (:class:`~flexrobot.control.torque_filter.SecondOrderLowPass`, started at rest on
         the first sample), and the drive rate moved by as much: the sliding law and the network see alpha times the
@@ -404,6 +444,8 @@ class ASMNNPlus(ASMNN):
         ----------
         measurement : Measurement
             As the sensors (or the rate observer) formed it.
+        low_share : float, optional
+            alpha (default ``rate_split_low``; the controller passes :meth:`low_share`).
 
         Examples
         --------
@@ -430,7 +472,8 @@ class ASMNNPlus(ASMNN):
         if self.rate_split.state is None:
             self.rate_split.reset(rate)
         low = self.rate_split.update(rate)
-        new = self.rate_split_high * rate + (self.rate_split_low - self.rate_split_high) * low
+        alpha = self.rate_split_low if low_share is None else float(low_share)
+        new = self.rate_split_high * rate + (alpha - self.rate_split_high) * low
         return replace(measurement, error_dot_rad_s=new, theta1_dot_rad_s=measurement.theta1_dot_rad_s + new - rate)
 
     def model_acceleration(self, t_s: float, tau, payload_kg: float) -> np.ndarray:

@@ -28,7 +28,7 @@ from types import MappingProxyType
 
 from ..errors import FlexrobotError
 from .asmnn import ASMNN
-from .asmnn_plus import PLUS_SPLIT_HIGH, PLUS_SPLIT_HZ, ASMNNPlus
+from .asmnn_plus import PLUS_SPLIT_BOOST_MAX, PLUS_SPLIT_HIGH, PLUS_SPLIT_HZ, ASMNNPlus
 from .base import check_rate
 from .ctc import ComputedTorqueController
 from .feedforward import FeedforwardController
@@ -126,8 +126,10 @@ CONTROLLERS = {
                                             fixed={"use_network": False}, locked=("use_network",),
                                             needs=tuple(n for n in _PLUS if n != "pretraining"), kind="ablation"),
     "asmnn-plus-split": ControllerSpec(ASMNNPlus, "asmnn-plus with the error rate split (the full rate below 30 Hz, "
-                                       "half above) and without the strain-rate damping (the two together diverged)",
-                                       fixed={"rate_split_hz": PLUS_SPLIT_HZ, "rate_split_high": PLUS_SPLIT_HIGH},
+                                       "boosted with the identified payload, half above) and without the strain-rate "
+                                       "damping (the two together diverged)",
+                                       fixed={"rate_split_hz": PLUS_SPLIT_HZ, "rate_split_high": PLUS_SPLIT_HIGH,
+                                              "payload_boost_max": PLUS_SPLIT_BOOST_MAX},
                                        needs=tuple(n for n in _PLUS if n != "damping"), kind="controller"),
     "asmnn-plus-shaped": ControllerSpec(ASMNNPlus, "asmnn-plus with a ZV shaper of the reference at the first mode",
                                         fixed={"input_shaper": "zv"}, needs=_PLUS, kind="ablation"),

@@ -14,6 +14,10 @@
 * tau_damp = -K eps_dot: strain-rate feedback from the root strain gauges
   (:mod:`~flexrobot.control.active_damping`).
 
+Optionally (``asmnn-plus-split``) the error rate that tau_f and tau_d read is split in frequency (:meth:`ASMNNPlus.split_rate`):
+the full rate below f_s, boosted with the identified payload's inertia, a share beta above, so that the encoders' noise
+reaches the links' higher modes through half the rate gain.
+
 The estimator's tracking term uses the controller's own s (the Slotine-Li composite law); its prediction
 model is the nominal model plus the network (the torque held minus tau_d: the network stands for what the
 nominal model misses at no load). Each block can be
@@ -53,9 +57,10 @@ PLUS_COMPENSATION_RAMP_S = 0.5
 #: rate's second-order low-pass and beta, the share of the rate kept above it. At t >= 1 s the links' tip vibration is
 #: the encoders' noise fed through the rate gain M0 (c + k2 + k1/phi) into the torque at 70-250 Hz; the split keeps
 #: the full gain below f_s (the tracking, the payload's low mode, the start transient) and beta of it above.
-#: Measured on the paper circle (pi s, k = 0 / 3 / 5, tips in um; docs/control.md): 30 Hz / 0.5: 3.28 / 4.10 / 4.24
-#: with the max Y error below the ASMNN's at every load; 20-25 Hz / 0.4 lower the tips by 10 % but ring the
-#: unloaded robot's start transient (max Y 1.2-1.5 mm against 0.84); 40 Hz / 0.5: 3.77 / 4.48 / 4.62.
+#: Measured on the paper circle (pi s, k = 0 / 3 / 5, tips in um, no boost; docs/control.md): 30 Hz / 0.5: 3.28 / 4.10 /
+#: 4.24 (asmnn-plus: 4.94 / 6.74 / 6.89) with the max Y error below the ASMNN's at every load; 20-25 Hz / 0.4 lower the
+#: tips by 10 % but ring the unloaded robot's start transient (max Y 1.2-1.5 mm against 0.84); 40 Hz / 0.5: 3.77 /
+#: 4.48 / 4.62.
 PLUS_SPLIT_HZ = 30.0
 PLUS_SPLIT_HIGH = 0.5
 #: The payload-scheduled boost of the rate below f_s (:meth:`ASMNNPlus.low_share`): at most 1.5 (the unloaded robot

@@ -209,7 +209,8 @@ def targets_section(out, runs: ControlRuns) -> str:
              "sampled servo) and a boundary layer 3× the ASMNN's (docs/control.md). Paper circle, the report's "
              "scenario (payload unknown to the nominal model, ±10 % masses, friction, sensor noise, the gauges' "
              "noise). Residual vibration: the platform error and the tip deflections minus their 0.1 s moving "
-             "average, RMS, t ≥ 1 s. Today's ASMNN: the ASMNN pretrained at the test load.", ""] + header
+             "average, RMS, t ≥ 1 s. Today's ASMNN: the ASMNN pretrained at the test load. `asmnn-plus-split`: "
+             "`asmnn-plus` with the error rate split at 30 Hz (half above) and no strain-rate damping.", ""] + header
     rows = {}
     for k in runs.settings.loads:
         for label, name, fields in REFERENCES:
@@ -252,11 +253,13 @@ def targets_section(out, runs: ControlRuns) -> str:
               "model-based drive-rate observer in place of the differenced encoders (an option of asmnn-plus, "
               "`rate_observer_hz`) cuts that noise but also the servo's collocated damping of the links' modes, "
               "which lies in the same band: 8.9–3990 µm at k = 3 against 6.7 µm; so does a steady-state Kalman filter. "
-              "`asmnn-plus-split` splits the error rate instead: the full rate below 30 Hz, half of it above, which "
-              "keeps the links' first pair damped and halves the noise torque at 70–250 Hz (tips −34 to −39 %); the "
-              "strain-rate damping does not combine with it (every combination diverged). The platform's residual "
-              "vibration is not noise: it is the drives' Coulomb friction reversing (each drive twice per revolution), "
-              "which rings the payload's low mode on the servo (5–10 Hz) (docs/control.md)."]
+              "`asmnn-plus-split` splits the error rate instead: the full rate below 30 Hz (boosted up to 1.5× with the "
+              "identified payload's inertia), half of it above, which keeps the links' first pair damped and halves "
+              "the noise torque at 70–250 Hz (tips −34 to −35 % against asmnn-plus); the strain-rate damping does not "
+              "combine with it (every combination diverged). The platform's residual vibration is not noise: it is "
+              "the drives' Coulomb friction reversing (each drive twice per revolution), which rings the payload's "
+              "low mode on the servo (5–10 Hz); the payload-scheduled boost damps that mode when loaded "
+              "(docs/control.md)."]
     fig, ax = subplots(1, 1, figsize=(8, 4))
     for k in runs.settings.loads:
         r = runs.run("asmnn-plus", k)

@@ -768,6 +768,9 @@ def strain_damping_gain(nominal_config, point_m, period_s: float = 1e-3, velocit
         The control period (s).
     velocity_filter_hz, strain_filter_hz : float
         The sensors' rate filter and the gauges' amplifier (Hz; :class:`~flexrobot.sensors.SensorModel`).
+    rate_split : tuple, optional
+        The servo's error-rate split (f_s Hz, beta, alpha) as the controller runs it
+        (:func:`~flexrobot.control.asmnn_plus.servo_rate_split`); None: the sensors' rate.
 
     Examples
     --------

@@ -127,7 +127,7 @@ CONTROLLERS = {
                                             needs=tuple(n for n in _PLUS if n != "pretraining"), kind="ablation"),
     "asmnn-plus-split": ControllerSpec(ASMNNPlus, "asmnn-plus with the error rate split (the full rate below 30 Hz, "
                                        "boosted with the identified payload, half above) and without the strain-rate "
-                                       "damping (the two together diverged)",
+                                       "damping (unstable together)",
                                        fixed={"rate_split_hz": PLUS_SPLIT_HZ, "rate_split_high": PLUS_SPLIT_HIGH,
                                               "payload_boost_max": PLUS_SPLIT_BOOST_MAX},
                                        needs=tuple(n for n in _PLUS if n != "damping"), kind="controller"),

@@ -256,7 +256,7 @@ def targets_section(out, runs: ControlRuns) -> str:
               "`asmnn-plus-split` splits the error rate instead: the full rate below 30 Hz (boosted up to 1.5× with the "
               "identified payload's inertia), half of it above, which keeps the links' first pair damped and halves "
               "the noise torque at 70–250 Hz (tips −34 to −35 % against asmnn-plus); the strain-rate damping does not "
-              "combine with it (every combination diverged). The platform's residual vibration is not noise: it is "
+              "combine with it (every combination went unstable). The platform's residual vibration is not noise: it is "
               "the drives' Coulomb friction reversing (each drive twice per revolution), which rings the payload's "
               "low mode on the servo (5–10 Hz); the payload-scheduled boost damps that mode when loaded "
               "(docs/control.md)."]

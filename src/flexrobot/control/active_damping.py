@@ -152,7 +152,7 @@ class SampledServoLoop:
     rate_split : (float, float) or (float, float, float), optional
         (f_s Hz, beta[, alpha]): the servo's rate is beta r_k + (alpha - beta) y_k (alpha = 1 by default), y the
         second-order Butterworth low-pass
-        (:class:`~flexrobot.control.torque_filter.SecondOrderLowPass`, cut-off f_s) of r
+        (:class:`~flexrobot.control.low_pass.SecondOrderLowPass`, cut-off f_s) of r
         (:class:`~flexrobot.control.asmnn_plus.ASMNNPlus`'s ``rate_split_hz``, ``rate_split_high``,
         ``rate_split_low``); the state gains the filter's output y_k and its two delays (3 + 6).
 
@@ -173,7 +173,7 @@ class SampledServoLoop:
                  rate_observer_hz=None, drive_inertia=None, rate_observer_order: int = 3, rate_split=None):
         from scipy.linalg import expm
 
-        from .torque_filter import low_pass_coefficients
+        from .low_pass import low_pass_coefficients
 
         from .rate_observer import observer_gain, transition
 

@@ -36,7 +36,7 @@ from .payload_id import (DEFAULT_GAMMA_PREDICTION_1_S, DEFAULT_GAMMA_TRACKING, D
                          PayloadEstimator, ReferencePrediction)
 from .active_damping import StrainRateDamping
 from .rate_observer import DriveRateObserver
-from .torque_filter import SecondOrderLowPass
+from .low_pass import SecondOrderLowPass
 
 #: The boundary layer of the switching term (rad/s), three times the ASMNN's: inside the layer k1 s / phi is a linear
 #: gain k1 / phi on s (60 1/s with the ASMNN's 0.05 rad/s, on top of k2 = 95 1/s) that feeds the encoders' rate
@@ -440,7 +440,7 @@ class ASMNNPlus(ASMNN):
 
     def split_rate(self, measurement, low_share: float | None = None):
         """``measurement`` with the error rate e_dot replaced by beta e_dot + (alpha - beta) L(e_dot), L the second-order
-        Butterworth low-pass at f_s (:class:`~flexrobot.control.torque_filter.SecondOrderLowPass`, started at rest on
+        Butterworth low-pass at f_s (:class:`~flexrobot.control.low_pass.SecondOrderLowPass`, started at rest on
         the first sample), and the drive rate moved by as much: the sliding law and the network see alpha times the
         rate below f_s (alpha = 1 by default: the full rate) and beta of it above. The error rate, not the drive rate, is filtered: the reference's rate then
         passes without the filter's lag (filtering theta_dot lagged the circle's rate and left 0.05 mm in X).

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from flexrobot.control.torque_filter import (BUTTERWORTH_DAMPING, SecondOrderLowPass, frequency_response,
+from flexrobot.control.low_pass import (BUTTERWORTH_DAMPING, SecondOrderLowPass, frequency_response,
                                              low_pass_coefficients)
 from flexrobot.errors import FlexrobotError
 
@@ -54,5 +54,5 @@ def test_recursion_is_lfilter_and_starts_in_steady_state():
 
 @pytest.mark.parametrize("cutoff_hz, damping", [(0.0, 0.7), (500.0, 0.7), (float("nan"), 0.7), (30.0, 0.0)])
 def test_bad_parameters_are_one_clear_error(cutoff_hz, damping):
-    with pytest.raises(FlexrobotError, match="torque filter"):
+    with pytest.raises(FlexrobotError, match="low-pass filter"):
         low_pass_coefficients(cutoff_hz, T, damping)

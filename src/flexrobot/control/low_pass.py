@@ -1,11 +1,10 @@
-"""A discrete second-order low-pass for the feedback part of a drive-torque command.
+"""A discrete second-order low-pass, per drive (the error-rate split of ``asmnn-plus-split``, :mod:`.asmnn_plus`).
 
 The continuous prototype H(s) = w_c^2 / (s^2 + 2 zeta w_c s + w_c^2) (zeta = 1/sqrt(2): Butterworth) is
 discretised by the bilinear transform s = (2/T) (z - 1)/(z + 1) with the cut-off prewarped,
 w_c -> (2/T) tan(w_c T / 2), so the discrete filter's gain at f_c is the prototype's (Franklin, Powell and
 Workman, *Digital Control of Dynamic Systems*, Sec. 6.3). It has unit gain at 0 Hz and a zero at the Nyquist
-frequency (z = -1): the white encoder noise that the backward-difference rate carries to the torque is cut
-most where it is largest. One filter per drive, run once per control period (direct form II transposed).
+frequency (z = -1). One filter per drive, run once per control period (direct form II transposed).
 
 Examples
 --------
@@ -45,9 +44,9 @@ def low_pass_coefficients(cutoff_hz: float, period_s: float, damping: float = BU
     """
     t = float(period_s)
     if not (np.isfinite(cutoff_hz) and 0.0 < cutoff_hz < 0.5 / t):
-        raise FlexrobotError(f"torque filter: cut-off {cutoff_hz!r} Hz: must be in (0, {0.5 / t:g}) Hz")
+        raise FlexrobotError(f"low-pass filter: cut-off {cutoff_hz!r} Hz: must be in (0, {0.5 / t:g}) Hz")
     if not (np.isfinite(damping) and damping > 0.0):
-        raise FlexrobotError(f"torque filter: damping {damping!r}: must be > 0")
+        raise FlexrobotError(f"low-pass filter: damping {damping!r}: must be > 0")
     k = np.tan(np.pi * cutoff_hz * t)  # w_c T / 2, prewarped
     norm = 1.0 + 2.0 * damping * k + k * k
     b = np.array([k * k, 2.0 * k * k, k * k]) / norm

@@ -210,7 +210,8 @@ def targets_section(out, runs: ControlRuns) -> str:
              "scenario (payload unknown to the nominal model, ±10 % masses, friction, sensor noise, the gauges' "
              "noise). Residual vibration: the platform error and the tip deflections minus their 0.1 s moving "
              "average, RMS, t ≥ 1 s. Today's ASMNN: the ASMNN pretrained at the test load. `asmnn-plus-split`: "
-             "`asmnn-plus` with the error rate split at 30 Hz (half above) and no strain-rate damping.", ""] + header
+             "`asmnn-plus` with the error rate split at 30 Hz (half of it above, the full rate below boosted with the "
+             "identified payload) and no strain-rate damping.", ""] + header
     rows = {}
     for k in runs.settings.loads:
         for label, name, fields in REFERENCES:
@@ -247,8 +248,8 @@ def targets_section(out, runs: ControlRuns) -> str:
                      f"(< {TARGET_PICK_RMS_MM}), max {_v(pick['max_mm'])} mm (< {TARGET_PICK_MAX_MM}): "
                      f"**{'met' if ok else 'missed'}**.")
     lines += ["", "Where the residual vibration comes from (measured, docs/control.md): at t ≥ 1 s the tip vibration of "
-              "the stiff loops is the sensors' noise fed through the feedback gains into the torque, most of its power "
-              "above 150 Hz (the links' higher modes), beyond the drives' reach for damping; without sensor noise "
+              "the stiff loops is the sensors' noise fed through the feedback gains into the torque, its power at "
+              "70–250 Hz (the links' higher modes, which the drives barely damp); without sensor noise "
               "it is 1.3 µm for the sliding loop with or without identification (7.1 and 16 µm with noise). A "
               "model-based drive-rate observer in place of the differenced encoders (an option of asmnn-plus, "
               "`rate_observer_hz`) cuts that noise but also the servo's collocated damping of the links' modes, "

@@ -159,15 +159,23 @@ def test_stale_factors_from_elsewhere_are_refactorised_and_give_the_same_step():
     v, acc, lam = consistent_state(ConstrainedSystem(model), q1, np.zeros(model.n_coordinates), 0.0)
     other = IntegratorState(t=0.0, q=q1, v=v, acc=acc, a=acc.copy(), lam=lam)
     tau = np.array([-10.0, -14.0, -9.0])
-    used = Stepper(model, H)
+    used = Stepper(model, H, tol=1e-11)
     used.advance(used.state_arrays(state), 3, tau)
     before = used.factorizations
     used._refresh_tol = np.inf  # only the slow contraction can trigger the refactorisation
     jumped = used.advance(used.state_arrays(other), 2, tau)
-    fresh = Stepper(model, H)
+    fresh = Stepper(model, H, tol=1e-11)
     ref = fresh.advance(fresh.state_arrays(other), 2, tau)
     assert used.factorizations > before
-    np.testing.assert_allclose(jumped.q, ref.q, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(jumped.q, ref.q, rtol=0, atol=1e-11)
+    # and both are the converged step (the Python integrator, fresh factors, its own stopping test): the
+    # contraction estimate's stopping test did not stop early on the slowly contracting stale factors
+    integ = GeneralizedAlpha(ConstrainedSystem(model), H, tol=1e-13)
+    s_py = other
+    for _ in range(2):
+        s_py = integ.step(s_py, tau)
+    np.testing.assert_allclose(jumped.q, s_py.q, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(jumped.lam, s_py.lam, rtol=0, atol=1e-8 * np.abs(s_py.lam).max())
 
 
 def test_log_rows_are_the_grid_points_every_kth_step(prescribed):
@@ -301,6 +309,31 @@ def test_structured_factors_solve_the_kkt_system_and_keep_only_unchanged_trailin
     ok, x = _blocks_solve(stepper, mass, tk2, tc, phi_q, rhs, True)
     want = np.linalg.solve(_dense(stepper, mass, tk2, tc, phi_q), rhs)
     assert ok
+    np.testing.assert_allclose(x, want, rtol=0, atol=1e-9 * np.abs(want).max())
+
+
+def test_unchanged_elastic_factors_are_taken_from_storage(prescribed):
+    """The reuse is real (the module docstring's cost contract): a second factorisation at another
+    configuration keeps the stored factor of the elastic rows (their H block is constant without geometric
+    stiffening). Seen by marking the stored factor (x 2) between the calls: the mark stays in the factor."""
+    run, s0 = prescribed
+    model = RobotModel.from_config(_small(stiffening=False))
+    stepper = Stepper(model, H)
+    rng = np.random.default_rng(5)
+    q, v = s0.q, s0.v
+    mass, tk, tc, phi_q = _iteration_parts(model, stepper, q, v)
+    rhs = rng.standard_normal(stepper.n + stepper.m)
+    assert _blocks_solve(stepper, mass, tk, tc, phi_q, rhs, False)[0]
+    e = model.elastic_slices()[0]
+    block = (slice(e.start, e.stop), slice(e.start, e.stop))
+    marked = 2.0 * np.triu(stepper._hf[block])
+    stepper._hf[block] = marked + np.tril(stepper._hf[block], -1)
+    mass2, tk2, tc2, phi_q2 = _iteration_parts(model, stepper, q + 1e-3 * np.sin(np.arange(stepper.n)), v)
+    assert _blocks_solve(stepper, mass2, tk2, tc2, phi_q2, rhs, True)[0]
+    np.testing.assert_array_equal(np.triu(stepper._hf[block]), marked)
+    # without a previous matrix (have_prev False) nothing is taken from storage
+    ok, x = _blocks_solve(stepper, mass2, tk2, tc2, phi_q2, rhs, False)
+    want = np.linalg.solve(_dense(stepper, mass2, tk2, tc2, phi_q2), rhs)
     np.testing.assert_allclose(x, want, rtol=0, atol=1e-9 * np.abs(want).max())
 
 

@@ -166,7 +166,8 @@ def test_an_unchanged_trailing_part_keeps_its_stored_factor():
     phi_q = rng.standard_normal((1, n))
     h2 = h1.copy()
     h2[0, 0] += 1.0
-    h2[0, 1] = h2[1, 0] = h2[0, 1] + 0.2  # rows 0-1 change, rows 2-5 do not
+    h2[0, 1] = h2[1, 0] = h2[0, 1] + 0.2
+    h2[1, 1] += 0.5  # rows 0-1 change from their diagonal on, rows 2-5 do not: the trailing part is [2, 6)
     work = Structured(n, 1)
     assert work.factor(h1, phi_q)
     assert work.factor(h2, phi_q)

@@ -106,6 +106,9 @@ def test_offsets_interpolate_the_grid_in_time_and_linearly_in_the_mass(compensat
         np.testing.assert_array_equal(acc, 0.0)
     assert c.t_end_s == pytest.approx(0.075)
     assert np.abs(c.offset(c.t_end_s, 0.0)[1]).max() > 0.0  # at t_end itself still the spline's rate
+    start = c.offset(0.0, 7.0)  # and at t = 0 (the start is inside the grid)
+    np.testing.assert_allclose(start[1], (c.offset(h, 7.0)[0] - start[0]) / h, rtol=1e-4, atol=1e-12)
+    assert np.abs(start[1]).max() > 1e-6
 
 
 def test_grid_has_at_least_four_nodes_and_covers_the_end(small):
@@ -137,6 +140,8 @@ def test_compensated_reference_adds_the_offsets_at_the_payload_read_now(small, c
     payload["kg"] = 15.0
     np.testing.assert_allclose(ref.joint(0.03)[0], base.joint(0.03)[0] + compensation.offset(0.03, 15.0)[0],
                                rtol=1e-14)
+    for got, b, o in zip(ref.joint(-0.01), base.joint(-0.01), compensation.offset(-0.01, 15.0)):  # before t = 0
+        np.testing.assert_allclose(got, b + o, rtol=1e-14, atol=1e-15)
     assert ref.kinematics is base.kinematics and ref.trajectory is base.trajectory
     np.testing.assert_array_equal(ref.task(0.02)[0], base.task(0.02)[0])
     np.testing.assert_array_equal(ref.drive_jacobian(0.02), base.drive_jacobian(0.02))

@@ -44,7 +44,8 @@ def _pair(run, tol=1e-12):
 @pytest.mark.parametrize("stiffening", [True, False])
 def test_prescribed_steps_equal_the_python_integrator(stiffening):
     """25 steps of the smooth circle: q to 1e-11 m/rad, the drive torques (the last multipliers) to 1e-9 of
-    their size, the time on the grid (measured: 1e-14 and 1e-12)."""
+    their size (bounds of the Newton tolerance 1e-12 the two stop at; measured 2e-14 and 2e-11), the time on
+    the grid."""
     run = PrescribedDriveRun(_small(stiffening=stiffening), smooth_circle(), 0.03)
     integ, stepper = _pair(run)
     s_py = run.initial_state()
@@ -83,7 +84,8 @@ def _torques(k):
 
 def test_free_drives_under_a_torque_table_equal_the_python_integrator():
     """Torque-driven (friction, payload): one torque row per step, 20 steps in one call, against the Python
-    integrator with the same torque in each step's forces (q to 1e-11; measured 1e-15)."""
+    integrator with the same torque in each step's forces (q to 1e-11, the multipliers to 1e-8 of their size;
+    measured 5e-13 and 1e-9)."""
     model, system, state = _free_start()
     table = np.array([_torques(k) for k in range(20)])
     integ = GeneralizedAlpha(system, H, tol=1e-12)
@@ -128,6 +130,11 @@ def test_first_factorisation_is_at_the_constant_acceleration_predictor(prescribe
     k_t, c_t = run.model.tangent_stiffness_damping(q1, v1)
     np.testing.assert_allclose(stepper._tk, k_t, rtol=0, atol=1e-12 * np.abs(k_t).max())
     np.testing.assert_allclose(stepper._tc, c_t, rtol=0, atol=1e-12 * np.abs(c_t).max() + 1e-15)
+    # the axial forces recorded for the refresh test are the model's at that iterate (its own refresh record)
+    record = np.full_like(stepper._axial, np.nan)
+    assert run.model.refresh_tangent_stiffness(q1, np.zeros_like(k_t), record)
+    np.testing.assert_allclose(stepper._axial, record, rtol=1e-9, atol=1e-9 * np.abs(record).max())
+    assert np.abs(record).max() > 1.0  # N: the payload's weight loads the links
 
 
 def test_factors_are_reused_across_steps_and_refreshed_by_the_axial_forces(prescribed):

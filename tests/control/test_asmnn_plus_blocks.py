@@ -165,9 +165,14 @@ def test_model_acceleration_inverts_the_loaded_model_about_the_reference(parts):
     tau = plus.tau0(t) + plus._tau_d + plus.tau0.inertia(t) @ delta  # no payload
     np.testing.assert_allclose(plus.model_acceleration(t, tau, 0.0), reference.joint(t)[2] + delta, rtol=1e-10,
                                atol=1e-10)
+    # a known payload without the regressor's table: the model has no payload term (as the torque has none)
+    known = ASMNNPlus(reference, nominal, payload_kg=m)
+    known._tau_d = plus._tau_d
+    np.testing.assert_allclose(known.model_acceleration(t, tau, m), reference.joint(t)[2] + delta, rtol=1e-10,
+                               atol=1e-10)
 
 
-def test_observer_rate_replaces_the_sensors_rate_after_the_first_call(parts):
+def test_observer_rate_replaces_the_sensors_rate_after_the_first_call(parts, monkeypatch):
     """The first call starts the observer on the measurement; from the second on the sliding law sees the
     observer's rate (predicted with the model's acceleration under the torque held), in e_dot as well."""
     from flexrobot.control.rate_observer import DriveRateObserver
@@ -183,24 +188,20 @@ def test_observer_rate_replaces_the_sensors_rate_after_the_first_call(parts):
         seen.append(measurement)
         return original(self, t_s, measurement)
 
-    ASMNN.torque = spy
-    try:
-        taus = []
-        for k, m in enumerate(ms):
-            taus.append(plus.torque(m.t_s, m))
-            if k == 0:
-                mirror.reset(m.theta1_rad, m.theta1_dot_rad_s)
-                assert seen[0] is m
-            else:
-                omega = mirror.update(m.theta1_rad, plus.model_acceleration(ms[k - 1].t_s, taus[k - 1], 0.0))
-                np.testing.assert_allclose(seen[k].theta1_dot_rad_s, omega, rtol=1e-12)
-                np.testing.assert_allclose(seen[k].error_dot_rad_s, m.error_dot_rad_s + omega - m.theta1_dot_rad_s,
-                                           rtol=1e-12, atol=1e-15)
-                assert np.abs(omega - m.theta1_dot_rad_s).max() > 1e-6
-            mirror_state = mirror.state.copy()
-    finally:
-        ASMNN.torque = original
-    np.testing.assert_allclose(plus.observer.state, mirror_state, rtol=1e-12, atol=1e-15)
+    monkeypatch.setattr(ASMNN, "torque", spy)
+    taus = []
+    for k, m in enumerate(ms):
+        taus.append(plus.torque(m.t_s, m))
+        if k == 0:
+            mirror.reset(m.theta1_rad, m.theta1_dot_rad_s)
+            assert seen[0] is m
+        else:
+            omega = mirror.update(m.theta1_rad, plus.model_acceleration(ms[k - 1].t_s, taus[k - 1], 0.0))
+            np.testing.assert_allclose(seen[k].theta1_dot_rad_s, omega, rtol=1e-12)
+            np.testing.assert_allclose(seen[k].error_dot_rad_s, m.error_dot_rad_s + omega - m.theta1_dot_rad_s,
+                                       rtol=1e-12, atol=1e-15)
+            assert np.abs(omega - m.theta1_dot_rad_s).max() > 1e-6
+    np.testing.assert_allclose(plus.observer.state, mirror.state, rtol=1e-12, atol=1e-15)
     plus.reset()
     assert plus.observer.state is None and plus._acceleration is None
 

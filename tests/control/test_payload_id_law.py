@@ -249,3 +249,13 @@ def test_reference_prediction_is_linear_about_the_reference_at_the_nearest_contr
     np.testing.assert_allclose(y, reg(t) + reg.inertia(t) @ d, rtol=1e-14)
     pred(0.0142, np.zeros(3), np.zeros(3), acc)
     assert ref.asked[-1] == pytest.approx(0.016, abs=1e-15)
+
+
+def test_tracking_term_needs_both_the_desired_regressor_and_s():
+    """Y_d without s (or s without Y_d): the prediction law alone, as if neither were given."""
+    y = np.array([0.0, 3.0, 4.0])
+    runs = []
+    for y_d, s in ((None, None), (np.ones(3), None), (None, np.ones(3))):
+        est = PayloadEstimator(lambda *args: (np.zeros(3), y), gamma_tracking=50.0)
+        runs.append([est.update(k * DT, np.zeros(3), np.zeros(3), 2.0 * y, y_d, s) for k in range(20)])
+    assert runs[0] == runs[1] == runs[2] and runs[0][-1] > 0.0

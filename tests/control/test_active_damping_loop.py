@@ -221,3 +221,20 @@ def test_strain_rate_feedback_opposes_the_strain_rate():
     for shape in ((6, 3), (3, 5), (3,)):
         with pytest.raises(FlexrobotError, match="3 x 6"):
             StrainRateDamping(np.zeros(shape))
+
+
+def test_modes_keep_the_band_between_min_hz_and_the_sampling_limit(standin):
+    """``modes(K, min_hz)``: the oscillatory eigenvalues with 2 pi min_hz < Im s < 0.9 pi / T, by |s|; a higher
+    min_hz drops exactly the modes below it (here the stand-in's elastic modes from 30 Hz on)."""
+    lin, link, _ = standin
+    loop = SampledServoLoop(lin, link, KP, KD, T, 200.0, 500.0)
+    z_all = np.linalg.eigvals(loop.matrix(np.zeros((3, 6))))
+    s_all = np.log(z_all[np.abs(z_all) > 0].astype(complex)) / T
+    for min_hz in (2.0, 25.0, 60.0):
+        z, s, right, left = loop.modes(np.zeros((3, 6)), min_hz)
+        want = np.sort(np.abs(s_all[(s_all.imag > 2 * np.pi * min_hz) & (s_all.imag < 0.9 * np.pi / T)]))
+        np.testing.assert_allclose(np.abs(s), want, rtol=1e-9)
+        np.testing.assert_allclose(np.exp(s * T), z, rtol=1e-12)
+    f2, _ = loop.damping_ratios(np.zeros((3, 6)), 2.0)
+    f60, _ = loop.damping_ratios(np.zeros((3, 6)), 60.0)
+    assert np.any(f2 < 50.0) and 0 < len(f60) < len(f2) - 3  # 30, 36, 43, 50 Hz dropped

@@ -205,17 +205,20 @@ def _beam_column_first_hz(section, length_m, force_N):
     ei, m, L = section.elastic_modulus_Pa * section.second_moment_z_m4, section.mass_per_length_kg_m, length_m
 
     def det(omega):
+        """The frequency determinant at omega (rad/s; an array: one determinant each)."""
+        omega = np.asarray(omega, dtype=float)
         p, k4 = force_N / ei, m * omega**2 / ei
         root = np.sqrt(p * p + 4 * k4)
         a, b = np.sqrt((p + root) / 2), np.sqrt((-p + root) / 2)
         ch, sh, c, s = np.cosh(a * L), np.sinh(a * L), np.cos(b * L), np.sin(b * L)
-        return np.linalg.det(np.array([
-            [1.0, 0.0, 1.0, 0.0], [0.0, a, 0.0, b],
-            [a * a * ch, a * a * sh, -b * b * c, -b * b * s],
-            [(a**3 - p * a) * sh, (a**3 - p * a) * ch, (b**3 + p * b) * s, -(b**3 + p * b) * c]]))
+        one, zero = np.ones_like(a), np.zeros_like(a)
+        rows = [[one, zero, one, zero], [zero, a, zero, b],
+                [a * a * ch, a * a * sh, -b * b * c, -b * b * s],
+                [(a**3 - p * a) * sh, (a**3 - p * a) * ch, (b**3 + p * b) * s, -(b**3 + p * b) * c]]
+        return np.linalg.det(np.moveaxis(np.array(rows), (0, 1), (-2, -1)))
 
     grid = 2 * np.pi * np.linspace(1e-3, 300.0, 6000)
-    d = np.array([det(w) for w in grid])
+    d = det(grid)
     k = int(np.flatnonzero(np.sign(d[:-1]) != np.sign(d[1:]))[0])
     return scipy.optimize.brentq(det, grid[k], grid[k + 1]) / (2 * np.pi)
 

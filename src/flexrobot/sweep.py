@@ -152,19 +152,21 @@ def _fit(spec: RunSpec, measurement: str, n_hidden: int, cache_dir: str) -> None
         pass  # the case that needs it reports the error itself
 
 
+def _pretraining(spec: RunSpec):
+    """(pretraining spec, measurement, hidden units) of a case whose controller is pretrained offline, else None."""
+    if not isinstance(spec.controller, str):
+        return None
+    row, gains = controller_spec(spec.controller), dict(spec.gains)
+    if "pretraining" not in row.needs or "weights" in gains:
+        return None
+    measurement = spec.measurement or gains.get("measurement", row.measurement)
+    return spec.pretraining_spec(), measurement, int(gains.get("n_hidden", network().n_hidden))
+
+
 def _fit_jobs(specs) -> list:
     """The distinct offline trainings (pretraining spec, measurement, hidden units) that ``specs`` need."""
-    jobs = {}
-    for spec in specs:
-        if not isinstance(spec.controller, str):
-            continue
-        row = controller_spec(spec.controller)
-        gains = dict(spec.gains)
-        if "pretraining" in row.needs and "weights" not in gains:
-            measurement = spec.measurement or gains.get("measurement", row.measurement)
-            pre, n_hidden = spec.pretraining_spec(), int(gains.get("n_hidden", network().n_hidden))
-            jobs[(pre.key(), measurement, n_hidden)] = (pre, measurement, n_hidden)
-    return list(jobs.values())
+    needs = [need for need in map(_pretraining, specs) if need is not None]
+    return list({(pre.key(), measurement, n): (pre, measurement, n) for pre, measurement, n in needs}.values())
 
 
 def _training_jobs(specs) -> dict:
@@ -177,8 +179,9 @@ def _training_jobs(specs) -> dict:
         row = controller_spec(spec.controller)
         measurement = spec.measurement or dict(spec.gains).get("measurement", row.measurement)
         base = spec.training_spec()
-        if "pretraining" in row.needs and "weights" not in dict(spec.gains):
-            pre = spec.pretraining_spec()
+        need = _pretraining(spec)
+        if need is not None:
+            pre, _, _ = need
             jobs[("pretraining", pre.key(), measurement)] = (record_training_run, pre, (measurement,))
         if "tau0" in row.needs and spec.feedforward == "flexible":
             nominal = spec.nominal_config()

@@ -24,12 +24,13 @@ def flexible_circle():
 def test_constraint_error_is_earned_by_newton_not_by_its_stopping_rule(flexible_circle):
     """The stopping rule only demands max |Phi| <= 10 tol at the iterate before the last correction; the
     closure after it is what the Newton iteration earns. With a loose tol = 1e-6 (the rule accepts 1e-5 m)
-    a correct iteration still closes the loop to 8.0e-10 m over 0.5 s (a half-step on the closure, say, would
-    not); at the default tol = 1e-10 it is at round-off, 1.2e-13 m over 3.5 s. The bounds are ~2x these."""
+    a correct iteration still closes the loop to 8.0e-10 m over 0.5 s on an Intel Xeon, 1.63e-9 m on an AMD EPYC
+    (the factorisation's reuse follows the rounding; a half-step on the closure, say, would not); at the default
+    tol = 1e-10 it is at round-off, 1.2e-13 m over 3.5 s. The bounds are ~2x these (the larger)."""
     assert flexible_circle.extra["constraint_error_m"].max() < 3e-13
     assert len(flexible_circle.t_s) == 3501
     loose = PrescribedDriveRun(CFG, smooth_circle(), 0.5, options=RunOptions(newton_tol=1e-6)).run()
-    assert loose.extra["constraint_error_m"].max() < 1.6e-9
+    assert loose.extra["constraint_error_m"].max() < 3.3e-9
 
 
 def test_torques_in_the_spec_range_and_elastic_deviation_small(flexible_circle):
@@ -110,6 +111,22 @@ def test_static_sag_and_robot_frequencies_against_the_spec():
         assert f[0] == pytest.approx(f_ref, rel=0.05)
         if load == 5:
             assert 0.1 < sag < 0.9
+
+
+def test_static_equilibrium_of_soft_links_by_full_newton():
+    """Links of 30000 kg/m^3 at their 1.5 kg (a thinner, softer section): the constant-matrix iteration diverges
+    (the load stiffness it leaves out), the full-Newton fallback finds the equilibrium: the static residual
+    F - Phi_q^T lambda and Phi vanish there (observed 6.8e-13 N and 1.6e-16 m: Newton's quadratic end)."""
+    from flexrobot.dynamics import _static_newton, static_equilibrium
+
+    heavy = dataclasses.replace(CFG, driven_link=dataclasses.replace(CFG.driven_link, density_kg_m3=30000.0))
+    run = PrescribedDriveRun(heavy, smooth_circle(), 0.003)
+    q0 = run.model.rigid_coordinates(run.kin.inverse(smooth_circle().position(0.0)), smooth_circle().position(0.0))
+    assert _static_newton(run.system, q0, 0.0, 1e-12, 100, full_tangent=False)[2].startswith("diverging")
+    q, lam = static_equilibrium(run.system, q0)
+    _, force = run.system.residual_parts(q, np.zeros_like(q), 0.0)
+    assert np.abs(run.system.constraint_jacobian(q, 0.0).T @ lam - force).max() < 1e-9
+    assert np.abs(run.system.constraints(q, 0.0)).max() < 1e-14
 
 
 def test_unreachable_trajectory_is_refused_before_simulating():

@@ -322,7 +322,10 @@ def static_equilibrium(system: ConstrainedSystem, q0, t0: float = 0.0, tol: floa
     """Static equilibrium near ``q0`` with the drives held: F(q, 0) = Phi_q^T lambda, Phi(q, t0) = 0.
 
     Newton iteration with the constant matrix [K_t, Phi_q^T; Phi_q, 0] (K_t: the links' elastic stiffness;
-    the small geometric and gravity stiffness is left out, so convergence is linear and fast).
+    the small geometric and gravity stiffness is left out, so convergence is linear and fast). Where that
+    iteration does not converge (soft links, e.g. a dense material at the link's given mass: the left-out load
+    stiffness, d(Phi_q^T lambda - F)/dq, is then no longer small against K_t), the equilibrium is found again from ``q0`` by full Newton, with that
+    tangent by central differences (:func:`residual_stiffness`).
 
     Parameters
     ----------
@@ -361,23 +364,102 @@ def static_equilibrium(system: ConstrainedSystem, q0, t0: float = 0.0, tol: floa
     """
     if system.drive is None:
         raise ValueError("static_equilibrium needs a system whose drives are held (prescribed drives)")
+    q, lam, why = _static_newton(system, q0, t0, tol, max_iter, full_tangent=False)
+    if why:
+        q, lam, why = _static_newton(system, q0, t0, tol, max_iter, full_tangent=True)
+    if why:
+        raise SimulationError(f"static equilibrium did not converge at t = {t0} s ({why})")
+    return q, lam
+
+
+#: the constant-matrix iteration of :func:`static_equilibrium` is taken as diverging when a step grows past this
+#: multiple of its first one
+_STATIC_DIVERGENCE = 1e3
+
+
+def _static_newton(system: ConstrainedSystem, q0, t0: float, tol: float, max_iter: int, full_tangent: bool):
+    """The iteration of :func:`static_equilibrium`: (q, lambda, None), or (None, None, why it stopped).
+
+    With ``full_tangent`` the upper block is the residual's tangent at each iterate (full Newton,
+    :func:`residual_stiffness`), else the constant elastic K_t."""
     n, m = system.n, system.n_constraints
     q = np.array(q0, dtype=float)
     lam = np.zeros(m)
     zero = np.zeros(n)
     kkt = np.empty((n + m, n + m))
+    first = None
     for _ in range(max_iter):
         _, force = system.residual_parts(q, zero, t0)
         phi_q = system.constraint_jacobian(q, t0)
         res = np.concatenate((phi_q.T @ lam - force, system.constraints(q, t0)))
-        step = np.linalg.solve(kkt_matrix(system.tangent_k, phi_q, out=kkt), -res)
+        upper = residual_stiffness(system, q, lam, t0) if full_tangent else system.tangent_k
+        try:
+            step = np.linalg.solve(kkt_matrix(upper, phi_q, out=kkt), -res)
+        except np.linalg.LinAlgError:
+            return None, None, "singular iteration matrix"
+        size = np.max(np.abs(step[:n]))
+        if not np.isfinite(size):
+            return None, None, "non-finite step"
+        first = size if first is None else first
+        if size > _STATIC_DIVERGENCE * max(first, tol):
+            return None, None, f"diverging: step {size:.3g} after a first step of {first:.3g}"
         q += step[:n]
         lam += step[n:]
-        if not np.all(np.isfinite(step)):
-            break
-        if np.max(np.abs(step[:n])) < tol:
-            return q, lam
-    raise SimulationError(f"static equilibrium did not converge at t = {t0} s (last step {np.max(np.abs(step)):.3g})")
+        if size < tol:
+            return q, lam, None
+    return None, None, f"{max_iter} iterations, last step {size:.3g}"
+
+
+def residual_stiffness(system: ConstrainedSystem, q, lam, t: float = 0.0, eps: float = 1e-7) -> np.ndarray:
+    """K_t = d(Phi_q^T lambda - F)/dq at rest (v = 0), by central differences (N/m, N m/rad).
+
+    The whole tangent of the static residual: the elastic stiffness, the geometric and gravity (load)
+    stiffness and the joints' d(Phi_q^T lambda)/dq.
+
+    Parameters
+    ----------
+    system : ConstrainedSystem
+        The system.
+    q : array_like (n,)
+        Coordinates.
+    lam : array_like (n_constraints,)
+        Multipliers.
+    t : float
+        Time (s).
+    eps : float
+        Central-difference step (in q's units).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> from flexrobot.kinematics import Kinematics
+    >>> model = RobotModel.from_config(default_config())
+    >>> p0 = np.array([0.1, 0.0, -0.7])
+    >>> theta = Kinematics(default_config()).inverse(p0)
+    >>> held = ConstrainedSystem(model, lambda t: np.array([theta[:, 0], np.zeros(3), np.zeros(3)]))
+    >>> q, lam = static_equilibrium(held, model.rigid_coordinates(theta, p0))
+    >>> k = residual_stiffness(held, q, lam)
+    >>> k.shape   # what the elastic K_t leaves out is small against it (the unloaded link's weight)
+    (87, 87)
+    >>> bool(np.abs(k - held.tangent_k).max() < 1e-3 * np.abs(held.tangent_k).max())
+    True
+    """
+    n = system.n
+    zero = np.zeros(n)
+    q = np.asarray(q, dtype=float)
+
+    def g(qq):
+        _, force = system.residual_parts(qq, zero, t)
+        return system.constraint_jacobian(qq, t).T @ lam - force
+
+    k = np.zeros((n, n))
+    dq = np.zeros(n)
+    for j in range(n):
+        dq[j] = eps
+        k[:, j] = (g(q + dq) - g(q - dq)) / (2 * eps)
+        dq[j] = 0.0
+    return k
 
 
 class DriveTable:
@@ -882,7 +964,7 @@ def _progress(total, enabled, desc):
 def linearized_modes(system: ConstrainedSystem, q, lam, t: float = 0.0, eps: float = 1e-7):
     """Natural frequencies (Hz) of the constrained system linearised about an equilibrium (q, lambda).
 
-    K_t = d(Phi_q^T lambda - F)/dq by central differences, restricted with M to the null space of Phi_q
+    K_t = d(Phi_q^T lambda - F)/dq (:func:`residual_stiffness`), restricted with M to the null space of Phi_q
     (the motions the joints and drives allow).
 
     Parameters
@@ -914,19 +996,8 @@ def linearized_modes(system: ConstrainedSystem, q, lam, t: float = 0.0, eps: flo
     """
     import scipy.linalg as sla
 
-    n = system.n
-    zero = np.zeros(n)
-
-    def g(qq):
-        _, force = system.residual_parts(qq, zero, t)
-        return system.constraint_jacobian(qq, t).T @ lam - force
-
-    k = np.zeros((n, n))
-    for j in range(n):
-        dq = np.zeros(n)
-        dq[j] = eps
-        k[:, j] = (g(q + dq) - g(q - dq)) / (2 * eps)
-    mass, _ = system.residual_parts(q, zero, t)
+    k = residual_stiffness(system, q, lam, t, eps)
+    mass, _ = system.residual_parts(q, np.zeros(system.n), t)
     z = sla.null_space(system.constraint_jacobian(q, t))
     kz = z.T @ k @ z
     w2 = sla.eigh(0.5 * (kz + kz.T), z.T @ mass @ z, eigvals_only=True)

@@ -164,7 +164,8 @@ def test_craig_bampton_interface_identity_and_normalisation():
     np.testing.assert_allclose(phi.T @ M @ phi, np.eye(k), atol=1e-12)
     kphi = phi.T @ K @ phi
     np.testing.assert_allclose(kphi, np.diag(np.diag(kphi)), atol=1e-9 * np.abs(kphi).max())
-    assert np.all(np.diff(np.diag(kphi)) >= 0)
+    # the bending pairs are double (two planes): within a pair the order is the eigensolver's rounding
+    assert np.all(np.diff(np.diag(kphi)) >= -1e-12 * np.abs(kphi).max())
     np.testing.assert_array_equal(T, craig_bampton_basis(K, M, mesh.tip_dofs, k))
 
 

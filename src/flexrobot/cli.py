@@ -17,6 +17,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import interrupt
 from .config import FemConfig, PayloadConfig, field_range
@@ -635,7 +636,11 @@ def main(argv=None) -> int:
                 args = parser.parse_args(argv)
             except SystemExit as exit_:  # --help (0) or a bad argument (2, one line printed)
                 return exit_.code if isinstance(exit_.code, int) else EXIT_USER_ERROR
-            code = args.func(args)
+            # one BLAS thread: the model's dense solves are small (n <= a few hundred), where a second thread
+            # costs more than it gives (a static equilibrium at 16 elements: 26x slower with 2 threads on a
+            # loaded 2-core machine, docs/performance.md); the parallelism is the worker processes'
+            with threadpool_limits(limits=1, user_api="blas"):
+                code = args.func(args)
             sys.stdout.flush()
             return code
         except Interrupted as err:

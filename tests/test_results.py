@@ -84,3 +84,27 @@ def test_the_fast_reader_gives_what_xarray_reads(tmp_path):
     for key in extra:
         np.testing.assert_array_equal(fast.extra[key], slow.extra[key])
     assert fast.info == slow.info and (fast.info["status"], fast.info["stopped"]) == ("diverged", "t = 0.049 s: NaN")
+
+
+def test_the_writer_gives_the_file_xarray_writes(tmp_path):
+    """write_netcdf (h5netcdf's API) against xarray's to_netcdf of the same dataset, both read by xarray: the
+    same variables, dimensions, coordinates (strings included), attributes (the summary's str / int / float
+    entries) and values, NaN included; and the same encoding of the floats (a NaN _FillValue)."""
+    import xarray as xr
+
+    from flexrobot.results import write_netcdf
+
+    rng = np.random.default_rng(5)
+    t = np.arange(40) * 1e-3
+    extra = {"energy_J": rng.normal(size=40), "tip_deflection1_m": np.where(t > 0.02, np.nan, t)}
+    res = Results(t, rng.normal(size=(40, 3)), rng.normal(size=(40, 3)), rng.normal(size=(40, 3)), extra=extra,
+                  info={"status": "ok", "controller": "asmnn", "load_factor": 3.0, "seed": 7, "wall_s": 1.25})
+    ds = res.to_xarray()
+    ds.to_netcdf(tmp_path / "xarray.nc", engine="h5netcdf")
+    write_netcdf(ds, tmp_path / "ours.nc")
+    with xr.open_dataset(tmp_path / "xarray.nc", engine="h5netcdf") as a, \
+            xr.open_dataset(tmp_path / "ours.nc", engine="h5netcdf") as b:
+        xr.testing.assert_identical(a.load(), b.load())
+        assert list(a.variables) == list(b.variables)
+        assert b["tau_Nm"].encoding["_FillValue"] != b["tau_Nm"].encoding["_FillValue"]   # NaN, as xarray's
+        assert b["axis"].values.tolist() == ["x", "y", "z"] and b["drive"].dtype == a["drive"].dtype

@@ -144,7 +144,7 @@ class Results:
         with atomic_file(out / "timeseries.csv") as tmp:
             np.savetxt(tmp, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
         with atomic_file(out / "results.nc") as tmp:
-            self.to_xarray().to_netcdf(tmp, engine="h5netcdf")
+            write_netcdf(self.to_xarray(), tmp)
         if self.states:
             with atomic_file(out / "states.npz") as tmp:
                 with open(tmp, "wb") as fh:
@@ -272,3 +272,42 @@ class Results:
 
 #: Unit suffixes of column names -> units.
 _UNITS = {"m": "m", "J": "J", "Nm": "N m", "s": "s", "rad": "rad", "kg": "kg"}
+
+
+def write_netcdf(ds, path) -> None:
+    """Write a dataset whose coordinates are all dimension coordinates (as :meth:`Results.to_xarray` makes) to a
+    NetCDF4 file with h5netcdf's own API: the file that ``ds.to_netcdf(path, engine="h5netcdf")`` writes, as
+    xarray reads it back (floats with a NaN ``_FillValue``, strings variable-length UTF-8), in half the time
+    (xarray's encoding layer skipped; a sweep writes one per case).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The dataset.
+    path : str or Path
+        The file (overwritten).
+
+    Examples
+    --------
+    >>> import tempfile, xarray as xr
+    >>> res = Results(np.array([0.0, 0.001]), np.ones((2, 3)), np.zeros((2, 3)), np.zeros((2, 3)))
+    >>> path = Path(tempfile.mkdtemp()) / "results.nc"
+    >>> write_netcdf(res.to_xarray(), path)
+    >>> xr.open_dataset(path, engine="h5netcdf")["tau_Nm"].attrs["units"]
+    'N m'
+    """
+    import h5netcdf
+    import h5py
+
+    with h5netcdf.File(path, "w") as f:
+        f.attrs.update(ds.attrs)
+        f.dimensions = dict(ds.sizes)
+        for name in [*ds.coords, *ds.data_vars]:
+            var = ds[name]
+            values = var.values
+            if values.dtype.kind == "U":
+                created = f.create_variable(name, var.dims, dtype=h5py.string_dtype(), data=values.astype(object))
+            else:
+                fill = np.nan if values.dtype.kind == "f" else None
+                created = f.create_variable(name, var.dims, data=values, fillvalue=fill)
+            created.attrs.update(var.attrs)

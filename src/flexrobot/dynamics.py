@@ -770,6 +770,37 @@ class CompiledPlant(NamedTuple):
     finish: Callable
 
 
+def plant_measurement(model, strain_rows, state: IntegratorState) -> Measurement:
+    """The true :class:`~flexrobot.sensors.Measurement` of a torque-driven plant of ``model`` in ``state``
+    (:meth:`RobotPlant.measure`): drive angles and rates, the platform centre and its velocity, the root strains.
+
+    Parameters
+    ----------
+    model : RobotModel
+        The plant's equations.
+    strain_rows : ndarray (n_strain, n) or None
+        :func:`~flexrobot.sensors.strain_output` of the model (None: no strain gauges, a rigid model).
+    state : IntegratorState
+        The plant's state.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flexrobot.config import default_config
+    >>> model = RobotModel.from_config(default_config(), rigid=True)
+    >>> q = np.zeros(model.n_coordinates)
+    >>> q[model.platform_slice] = [0.1, 0.0, -0.7]
+    >>> state = IntegratorState(t=0.5, q=q, v=np.zeros_like(q), acc=q, a=q, lam=np.zeros(12))
+    >>> m = plant_measurement(model, None, state)
+    >>> m.t_s, m.platform_m, m.strain
+    (0.5, array([ 0.1,  0. , -0.7]), None)
+    """
+    idx, sl = model.drive_indices, model.platform_slice
+    strain = None if strain_rows is None else strain_rows @ state.q
+    return Measurement(t_s=state.t, theta1_rad=state.q[idx].copy(), theta1_dot_rad_s=state.v[idx].copy(),
+                       platform_m=state.q[sl].copy(), platform_dot_m_s=state.v[sl].copy(), strain=strain)
+
+
 @njit(cache=True)
 def plant_measure_kernel(q, v, drive_index, platform_start, strain_rows, out):
     """:meth:`RobotPlant.measure` into ``out``: theta_1 (3), theta_1_dot (3), P (3), P_dot (3), the root strains
@@ -1072,11 +1103,7 @@ class RobotPlant:
         >>> m.t_s, m.platform_m.round(4) + 0.0, m.strain.shape   # s; m; two bending strains per driven link
         (0.0, array([ 0.1,  0. , -0.7]), (6,))
         """
-        idx, sl = self.model.drive_indices, self.model.platform_slice
-        strain = None if self._strain_rows is None else self._strain_rows @ self.state.q
-        return Measurement(t_s=self.state.t, theta1_rad=self.state.q[idx].copy(),
-                           theta1_dot_rad_s=self.state.v[idx].copy(), platform_m=self.state.q[sl].copy(),
-                           platform_dot_m_s=self.state.v[sl].copy(), strain=strain)
+        return plant_measurement(self.model, self._strain_rows, self.state)
 
     def outputs(self) -> dict:
         """What the results log besides the measurement: tip deflections (m), the platform's rotation (rad) and the

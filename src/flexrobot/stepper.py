@@ -387,6 +387,33 @@ def constraint_errors(kd, qs, out):
         out[k] = _max_abs(phi)
 
 
+def failure_message(status: int, t_fail_s: float, max_iter: int, last) -> str:
+    """What went wrong in a step that :func:`_advance` reported as failed (``status`` other than _OK).
+
+    Parameters
+    ----------
+    status : int
+        _NONFINITE, _NO_CONVERGENCE or _SINGULAR.
+    t_fail_s : float
+        The failed step's end time (s).
+    max_iter : int
+        The Newton iterations allowed per step.
+    last : array_like (3,)
+        The last iteration's [max |dq|, max |d lambda|, max |Phi|] (:func:`_advance`'s ``last``).
+
+    Examples
+    --------
+    >>> failure_message(_SINGULAR, 0.25, 30, [0.0, 0.0, 0.0])
+    't = 0.25 s: the Newton iteration matrix is singular'
+    """
+    if status == _NONFINITE:
+        return f"t = {t_fail_s:.6g} s: the state became NaN/inf in the Newton iteration"
+    if status == _SINGULAR:
+        return f"t = {t_fail_s:.6g} s: the Newton iteration matrix is singular"
+    return (f"t = {t_fail_s:.6g} s: Newton did not converge in {max_iter} iterations "
+            f"(last correction {last[0]:.3g}, constraint error {last[2]:.3g})")
+
+
 class Stepper:
     """Compiled generalized-alpha steps of a :class:`~flexrobot.system.RobotModel` (see the module).
 
@@ -578,6 +605,12 @@ class Stepper:
                 self._flags, q1, v1, acc1, lam1, sol, self._last, log_q, log_lam, self._counters, self._axial,
                 self._axial_now, self._refresh_tol)
 
+    #: Positions in :meth:`kernel_arguments` of what is the plant's own (its state and the step's workspace:
+    #: the arrays :func:`_advance` writes); the others (the model's kernel data, the method's coefficients, the
+    #: tolerances, M's block structure, the empty log) are the same for every plant of one model and one set of
+    #: numerical options (what :class:`~flexrobot.batch.PlantBatch` shares).
+    OWN_ARGUMENTS = (*range(6, 18), *range(22, 39), 41, 42, 43)
+
     def conclude(self, state: IntegratorState, k_first: int, status: int) -> IntegratorState:
         """After a compiled call from grid step ``k_first`` that returned ``status`` (its steps done in the
         counters): ``state.t`` at the last converged step; SimulationError naming the time if a step failed.
@@ -606,14 +639,7 @@ class Stepper:
             return state
         self._flags[:] = 0
         self._last[3:] = 1.0
-        if status == _NONFINITE:
-            msg = f"t = {t_fail:.6g} s: the state became NaN/inf in the Newton iteration"
-        elif status == _SINGULAR:
-            msg = f"t = {t_fail:.6g} s: the Newton iteration matrix is singular"
-        else:
-            msg = (f"t = {t_fail:.6g} s: Newton did not converge in {self.max_iter} iterations "
-                   f"(last correction {self._last[0]:.3g}, constraint error {self._last[2]:.3g})")
-        raise SimulationError(msg)
+        raise SimulationError(failure_message(status, t_fail, self.max_iter, self._last))
 
     @property
     def logged(self) -> int:

@@ -242,7 +242,7 @@ class PlantBatch:
             if i not in self._errors:
                 last = self._own[_LAST][i]
                 message = failure_message(int(self._status[i]), (self._k[i] + 1) * self.step_s, self.max_iter, last)
-                self._errors[int(i)] = f"plant {i}: {message}"
+                self._errors[int(i)] = message
 
     @property
     def t(self) -> np.ndarray:
@@ -274,7 +274,8 @@ class PlantBatch:
 
     @property
     def errors(self) -> dict:
-        """The failed plants' messages: index -> "plant i: t = ... s: what failed".
+        """The failed plants' messages: index -> "t = ... s: what failed" (:meth:`Stepper.conclude
+        <flexrobot.stepper.Stepper.conclude>`'s).
 
         Examples
         --------
@@ -298,7 +299,7 @@ class PlantBatch:
         """
         if self._errors:
             raise SimulationError(f"{len(self._errors)} of {len(self)} plants failed: "
-                                  + "; ".join(self._errors[i] for i in sorted(self._errors)))
+                                  + "; ".join(f"plant {i}: {self._errors[i]}" for i in sorted(self._errors)))
 
     @property
     def q(self) -> np.ndarray:

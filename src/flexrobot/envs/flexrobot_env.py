@@ -209,7 +209,50 @@ class ClosedLoopAdapter:
         >>> bool(loop.measure().platform_dot_m_s[2] < 0.0)
         True
         """
-        self.plant.advance(t_end_s, np.asarray(tau_Nm, dtype=float) + self.scenario.disturbance(self.plant.t))
+        self.plant.advance(t_end_s, self.held_torque(tau_Nm))
+
+    def held_torque(self, tau_Nm) -> np.ndarray:
+        """The torques (N m) the plant gets over the next interval: ``tau_Nm`` plus the scenario's disturbance now.
+
+        Parameters
+        ----------
+        tau_Nm : array_like (3,)
+            Drive torques (N m).
+
+        Examples
+        --------
+        >>> from flexrobot.runs import RunSpec
+        >>> loop = ClosedLoopAdapter(RunSpec(controller=_no_controller, trajectory="smooth-circle", t_end_s=0.01))
+        >>> loop.held_torque([1.0, 2.0, 3.0])   # no disturbance in the default scenario
+        array([1., 2., 3.])
+        """
+        return np.asarray(tau_Nm, dtype=float) + self.scenario.disturbance(self.plant.t)
+
+    def attach(self, batch, index: int) -> None:
+        """Hand the plant over to plant ``index`` of a :class:`~flexrobot.batch.PlantBatch` (loaded with its state):
+        from now on the batch advances it (:class:`~flexrobot.envs.flexrobot_vector_env.FlexRobotVectorEnv`) and
+        this adapter reads it there.
+
+        Parameters
+        ----------
+        batch : PlantBatch
+            Of this plant's model.
+        index : int
+            The plant's place in it.
+
+        Examples
+        --------
+        >>> from flexrobot.batch import PlantBatch
+        >>> from flexrobot.runs import RunSpec
+        >>> loop = ClosedLoopAdapter(RunSpec(controller=_no_controller, trajectory="smooth-circle", t_end_s=0.01))
+        >>> batch = PlantBatch([loop.plant])
+        >>> loop.attach(batch, 0)
+        >>> batch.advance(0.002, np.zeros((1, 3)))
+        >>> loop.t   # s
+        0.002
+        """
+        batch.load(index, self.plant)
+        self.plant = batch.member(index)
 
 
 def _uniform(rng, value):
@@ -444,31 +487,53 @@ class FlexRobotEnv(gym.Env):
         >>> truncated, info["t_s"]   # the episode's end
         (True, 0.002)
         """
-        if self._loop is None:
-            raise FlexrobotError("call reset() before step()")
-        a = np.clip(np.asarray(action, dtype=float).reshape(3), -1.0, 1.0)
-        reason = None
-        tau = self._base
+        a = self._begin_step(action)
         for _ in range(self.frame_skip):
-            tau = self._base + self.torque_scale_Nm * a
+            tau = self._period_torque(a)
             try:
                 self._loop.advance((self._k + 1) * self.period_s, tau)
             except SimulationError as err:
-                reason = f"diverged: {err}"
+                self._reason = f"diverged: {err}"
                 break
-            self._k += 1
-            self._path.append(self._loop.q[self._loop.model.platform_slice].copy())
-            reason = self._failure()
-            if reason is not None:
+            if self._end_period():
                 break
-            self._meas = self._loop.measure()
-            self._base = self._loop.base_torque(self._k * self.period_s, self._meas)
-            if self._k * self.period_s >= self.episode_s - 1e-9:
-                break
+        return self._step_result(a)
+
+    # A step in its phases, in this order (FlexRobotVectorEnv advances its plants between them, in one batch):
+    # _begin_step, then per control period _period_torque, the plant's advance, _end_period (until it says stop
+    # or frame_skip periods are done; a failed advance sets _reason instead), then _step_result.
+    def _begin_step(self, action) -> np.ndarray:
+        """The step's normalised action, clipped to [-1, 1]."""
+        if self._loop is None:
+            raise FlexrobotError("call reset() before step()")
+        self._reason = None
+        self._tau = self._base
+        return np.clip(np.asarray(action, dtype=float).reshape(3), -1.0, 1.0)
+
+    def _period_torque(self, a) -> np.ndarray:
+        """The drive torques (N m) of the next control period: the base controller's plus the scaled action."""
+        self._tau = self._base + self.torque_scale_Nm * a
+        return self._tau
+
+    def _end_period(self) -> bool:
+        """After the plant has advanced one control period: the path, the failure checks, the next measurement
+        and base torque; True if the step must end now (a failure, in ``_reason``, or the episode's end)."""
+        self._k += 1
+        self._path.append(self._loop.q[self._loop.model.platform_slice].copy())
+        self._reason = self._failure()
+        if self._reason is not None:
+            return True
+        self._meas = self._loop.measure()
+        self._base = self._loop.base_torque(self._k * self.period_s, self._meas)
+        return self._k * self.period_s >= self.episode_s - 1e-9
+
+    def _step_result(self, a):
+        """The Gymnasium 5-tuple of the step that has ended."""
+        reason = self._reason
         terms = self.reward_terms(a) if reason is None else None
         reward = -sum(self.weights[k] * v for k, v in terms.items()) if terms else -self.TERMINAL_PENALTY
         truncated = reason is None and self._k * self.period_s >= self.episode_s - 1e-9
-        info = {"t_s": self._k * self.period_s, "tau_Nm": np.array(tau), "reward_terms": terms}
+        info = {"t_s": self._k * self.period_s, "tau_Nm": np.array(self._tau), "reward_terms": terms}
         if reason is not None:
             info["termination_reason"] = reason
         return self._observation(), float(reward), reason is not None, truncated, info

@@ -1,66 +1,219 @@
-"""Throughput of ``flexrobot/FlexRobot-v0``: environment steps per second (1 step = 1 ms of robot time).
+"""Throughput of ``flexrobot/FlexRobot-v0`` and of batched plants (1 step = one 1 ms control period).
 
-Single process (direct torques, and a residual on the ``ctc`` controller), then a vector env of one
-environment per core (``gymnasium.vector.AsyncVectorEnv``, one process each). Prints figures, asserts nothing.
+1. The plants alone: plant-steps per second of a :class:`~flexrobot.batch.PlantBatch` of N plants (one compiled call
+   per control period for all N) against N separate ``RobotPlant.advance`` calls, N = 1, 2, 4, 8, 16 (3x payload,
+   holding torques plus a different 2 N m sinusoid per plant; the same trajectories, checked bit for bit).
+2. The environment: steps per second of one ``FlexRobotEnv`` (direct torques, and a residual on ``ctc``), then of N
+   environments as ``FlexRobotVectorEnv`` (the batch), ``gymnasium.vector.SyncVectorEnv`` and ``AsyncVectorEnv``
+   (one process per environment, up to ``--async-max``).
+3. ``--prange``: the batch's loop over the plants with ``numba.prange`` (a kernel defined here, not in the package)
+   against the package's sequential loop, same results checked.
 
-    python benchmarks/bench_env.py [--steps 2000] [--envs 2]
+CPU time of this process (for AsyncVectorEnv: wall only, its work is in the child processes), wall time, medians of
+``--repeat``; BLAS on one thread; the load average is printed before and after. Prints figures, asserts nothing.
+
+    python benchmarks/bench_env.py [--plants 1 2 4 8 16] [--periods 200] [--steps 300] [--repeat 3] [--prange]
 """
 
-import argparse
 import os
-import time
 
-import gymnasium as gym
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MKL_NUM_THREADS", "1")
 
-import flexrobot.envs  # noqa: F401
+import argparse  # noqa: E402
+import statistics  # noqa: E402
+import time  # noqa: E402
 
-ENV_ID = "flexrobot/FlexRobot-v0"
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import flexrobot.envs  # noqa: E402, F401
+from flexrobot.batch import PlantBatch  # noqa: E402
+from flexrobot.config import default_config  # noqa: E402
+from flexrobot.dynamics import RobotPlant  # noqa: E402
+from flexrobot.envs import ENV_ID, FlexRobotEnv, FlexRobotVectorEnv  # noqa: E402
+
+PERIOD_S = 1e-3
+P0_M = np.array([0.1, 0.0, -0.7])
+#: the environments' case: 3.5 s episodes, the smooth circle, no payload (the single env's default)
+ENV_OPTIONS = {"episode_s": 3.5}
+
+
+def timed(func, repeat, setup=lambda: None):
+    """Median (CPU s, wall s) of ``repeat`` calls of ``func(setup())`` (``setup`` not timed), and its last value."""
+    cpu, wall = [], []
+    for _ in range(repeat):
+        arg = setup()
+        c0, w0 = time.process_time(), time.perf_counter()
+        value = func(arg)
+        cpu.append(time.process_time() - c0)
+        wall.append(time.perf_counter() - w0)
+    return statistics.median(cpu), statistics.median(wall), value
+
+
+def torques(hold, k):
+    """Holding torques plus a different 2 N m sinusoid per plant (N m)."""
+    return hold + 2.0 * np.sin(20.0 * k * PERIOD_S + np.arange(len(hold)))[:, None]
+
+
+def plants_section(sizes, periods, repeat):
+    config = default_config().with_load(3.0)
+    template = RobotPlant(config, P0_M)
+    hold1 = template.holding_torques
+    print(f"1. plants alone: 3x payload, 4 elements, {periods} control periods of 1 ms, plant-steps/s "
+          f"(CPU; wall in brackets), medians of {repeat}")
+    print("   N | PlantBatch.advance | N x RobotPlant.advance | ratio (CPU) | same bits")
+    for n in sizes:
+        hold = np.tile(hold1, (n, 1))
+
+        def batch_run(batch):
+            for k in range(periods):
+                batch.advance(PERIOD_S, torques(hold, k))
+            return batch.q.copy()
+
+        def separate_run(plants):
+            for k in range(periods):
+                tau = torques(hold, k)
+                for i, plant in enumerate(plants):
+                    plant.advance(plant.t + PERIOD_S, tau[i])
+            return np.array([p.state.q for p in plants])
+
+        def fresh_plants():
+            template.reset(P0_M)  # the same equilibrium again (cached), a fresh stepper
+            return [RobotPlant(config, P0_M, kinematics=template.kin) for _ in range(n)]
+
+        batch_run(PlantBatch([template] * n))  # compile / load the cached kernels (both paths)
+        separate_run(fresh_plants())
+        cb, wb, qb = timed(batch_run, repeat, lambda: PlantBatch([template] * n))
+        cs, ws, qs = timed(separate_run, repeat, fresh_plants)
+        steps = n * periods
+        print(f"  {n:2d} | {steps / cb:8.0f} ({steps / wb:6.0f}) | {steps / cs:8.0f} ({steps / ws:6.0f}) | "
+              f"{cs / cb:5.2f} | {bool((qb == qs).all())}")
 
 
 def single(steps, **kwargs):
-    env = gym.make(ENV_ID, episode_s=3.5, **kwargs)
+    env = gym.make(ENV_ID, **ENV_OPTIONS, **kwargs)
     _, info = env.reset(seed=0)
-    hold = info["privileged"]["holding_torque_Nm"] / env.unwrapped.torque_scale_Nm if "base_controller" not in kwargs else np.zeros(3)
+    direct = "base_controller" not in kwargs
+    hold = info["privileged"]["holding_torque_Nm"] / env.unwrapped.torque_scale_Nm if direct else np.zeros(3)
     env.step(hold)  # compile / warm up
-    t0 = time.perf_counter()
+    c0, w0 = time.process_time(), time.perf_counter()
     for _ in range(steps):
         _, _, terminated, truncated, _ = env.step(hold)
         if terminated or truncated:
             env.reset()
-    wall = time.perf_counter() - t0
+    cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     env.close()
-    return steps / wall
+    return steps / cpu, steps / wall
 
 
-def make(seed):
-    def thunk():
-        return gym.make(ENV_ID, episode_s=3.5)
-    return thunk
+def _make():
+    return FlexRobotEnv(**ENV_OPTIONS)
 
 
-def vector(steps, n_envs):
-    envs = gym.vector.AsyncVectorEnv([make(i) for i in range(n_envs)])
-    envs.reset(seed=list(range(n_envs)))
-    hold = np.tile(np.array([-14.1, -11.3, -11.3]) / 200.0, (n_envs, 1)).astype(np.float32)
+def vector(kind, n, steps, repeat):
+    """(env-steps/s CPU, env-steps/s wall) of ``steps`` vector steps of N environments (medians of ``repeat``)."""
+    if kind == "batch":
+        envs = FlexRobotVectorEnv(n, **ENV_OPTIONS)
+    elif kind == "sync":
+        envs = gym.vector.SyncVectorEnv([_make] * n)
+    else:
+        envs = gym.vector.AsyncVectorEnv([_make] * n)
+    _, info = envs.reset(seed=0)
+    hold = (info["privileged"]["holding_torque_Nm"] / 200.0).astype(np.float32)  # the default direct torque scale
     envs.step(hold)
-    t0 = time.perf_counter()
-    for _ in range(steps // n_envs):
-        envs.step(hold)
-    wall = time.perf_counter() - t0
+
+    def run(_):
+        for _ in range(steps):
+            envs.step(hold)
+
+    cpu, wall, _ = timed(run, repeat)
     envs.close()
-    return (steps // n_envs) * n_envs / wall
+    return n * steps / cpu, n * steps / wall
+
+
+def env_section(sizes, steps, repeat, async_max):
+    print(f"2. environment {ENV_ID}, smooth circle, unloaded, 1 kHz control; env-steps/s (CPU; wall in brackets)")
+    c, w = single(steps * 4)
+    print(f"   single env, direct torques:   {c:7.0f} ({w:6.0f})")
+    c, w = single(steps, base_controller="ctc")
+    print(f"   single env, residual on ctc:  {c:7.0f} ({w:6.0f})")
+    print(f"   N | FlexRobotVectorEnv | SyncVectorEnv | AsyncVectorEnv (wall) | ratio batch / sync (CPU)   "
+          f"[{steps} vector steps, medians of {repeat}]")
+    for n in sizes:
+        bc, bw = vector("batch", n, steps, repeat)
+        sc, sw = vector("sync", n, steps, repeat)
+        asy = f"{vector('async', n, steps, 1)[1]:8.0f}" if n <= async_max else "       -"
+        print(f"  {n:2d} | {bc:8.0f} ({bw:6.0f}) | {sc:8.0f} ({sw:6.0f}) | {asy} | {bc / sc:5.2f}")
+
+
+def prange_section(sizes, periods, repeat):
+    from numba import njit, prange
+
+    from flexrobot.batch import _advance_batch
+    from flexrobot.stepper import _OK, _advance
+
+    @njit(parallel=True)
+    def advance_parallel(shared, own, tau, n_steps, active, k, status):
+        kd, drive, drive_index, coef, tol, max_iter, bounds, heads, ee_ptr, ee_col, log_q, log_lam, refresh_tol = shared
+        (q, v, acc, a, lam, mass, force, phi, phi_q, scalars, tk, tc, hf, hw, hprev, touch, wt, sf, u_ptr, u_col, lu,
+         piv, flags, q1, v1, acc1, lam1, sol, last, counters, axial, axial_now) = own
+        for p in prange(q.shape[0]):
+            if active[p] and status[p] == _OK:
+                counters[p, 2] = 0
+                status[p] = _advance(kd, drive, drive_index, k[p], tau[p], n_steps, coef, tol, max_iter, q[p], v[p],
+                                     acc[p], a[p], lam[p], mass[p], force[p], phi[p], phi_q[p], scalars[p], tk[p],
+                                     tc[p], bounds, heads, ee_ptr, ee_col, hf[p], hw[p], hprev[p], touch[p], wt[p],
+                                     sf[p], u_ptr[p], u_col[p], lu[p], piv[p], flags[p], q1[p], v1[p], acc1[p],
+                                     lam1[p], sol[p], last[p], 0, log_q, log_lam, counters[p], axial[p], axial_now[p],
+                                     refresh_tol)
+                k[p] += counters[p, 2]
+
+    import numba
+
+    template = RobotPlant(default_config().with_load(3.0), P0_M)
+    print(f"3. the batch's loop over the plants with numba.prange ({numba.config.THREADING_LAYER} threading layer "
+          f"requested, {numba.get_num_threads()} threads), plant-steps/s (CPU; wall)")
+    print("   N | sequential (the package's) | prange | ratio (wall) | same bits")
+    for n in sizes:
+        hold = np.tile(template.holding_torques, (n, 1))
+
+        def run(kernel, batch):
+            for k in range(periods):
+                batch._held[:, 0, :] = torques(hold, k)
+                kernel(batch._shared, batch._own, batch._held, 1, batch._all, batch._k, batch._status)
+            return batch.q.copy()
+
+        def fresh():
+            return PlantBatch([template] * n)
+
+        run(advance_parallel, fresh())
+        cs, ws, qs = timed(lambda b: run(_advance_batch, b), repeat, fresh)
+        cp, wp, qp = timed(lambda b: run(advance_parallel, b), repeat, fresh)
+        steps = n * periods
+        print(f"  {n:2d} | {steps / cs:8.0f} ({steps / ws:6.0f}) | {steps / cp:8.0f} ({steps / wp:6.0f}) | "
+              f"{ws / wp:5.2f} | {bool((qs == qp).all())}")
+    print(f"   threading layer used: {numba.threading_layer()}")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=2000)
-    ap.add_argument("--envs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--plants", type=int, nargs="+", default=[1, 2, 4, 8, 16], help="batch sizes N")
+    ap.add_argument("--periods", type=int, default=200, help="control periods per plant run (section 1)")
+    ap.add_argument("--steps", type=int, default=300, help="vector steps per run (section 2)")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--async-max", type=int, default=4, help="largest N for AsyncVectorEnv (one process each)")
+    ap.add_argument("--prange", action="store_true", help="section 3: the plant loop with numba.prange")
+    ap.add_argument("--no-env", action="store_true", help="skip section 2")
     args = ap.parse_args()
-    print(f"{ENV_ID}, smooth-circle, 4 beam elements per driven link, 1 kHz control, {args.steps} steps")
-    print(f"  single process, direct torques:        {single(args.steps):8.0f} steps/s")
-    print(f"  single process, residual on ctc:       {single(args.steps, base_controller='ctc'):8.0f} steps/s")
-    print(f"  AsyncVectorEnv, {args.envs} envs ({args.envs} processes): {vector(args.steps, args.envs):8.0f} steps/s in total")
+    print(f"load average {os.getloadavg()}, {os.cpu_count()} cores")
+    plants_section(args.plants, args.periods, args.repeat)
+    if not args.no_env:
+        env_section(args.plants, args.steps, args.repeat, args.async_max)
+    if args.prange:
+        prange_section(args.plants, args.periods, args.repeat)
+    print(f"load average {os.getloadavg()}")
 
 
 if __name__ == "__main__":

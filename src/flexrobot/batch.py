@@ -408,6 +408,9 @@ class BatchMember:
     def __init__(self, batch: PlantBatch, index: int):
         self._batch, self.index = batch, index
         self.model = batch.model
+        own = batch._own
+        self._state = IntegratorState(t=0.0, q=own[0][index], v=own[1][index], acc=own[2][index], a=own[3][index],
+                                      lam=own[4][index])
 
     @property
     def t(self) -> float:
@@ -435,8 +438,8 @@ class BatchMember:
         >>> PlantBatch([RobotPlant(default_config(), np.array([0.1, 0.0, -0.7]))]).member(0).state.q.shape
         (87,)
         """
-        own, i = self._batch._own, self.index
-        return IntegratorState(t=self.t, q=own[0][i], v=own[1][i], acc=own[2][i], a=own[3][i], lam=own[4][i])
+        self._state.t = self.t
+        return self._state
 
     def measure(self):
         """The plant's true :class:`~flexrobot.sensors.Measurement` (:func:`~flexrobot.dynamics.plant_measurement`).

@@ -81,6 +81,12 @@ class ClosedLoopAdapter:
         self.plant = self.run.plant
         self.controller = self.run.controller
         period = self.run.period_s
+        # the desired motion at the episode's control instants in one pass (as Run.closed_loop does), for the
+        # sensors' error: the same observations bit for bit, 4x faster steps. Not with a base controller: its
+        # torques read the reference too, and from the table they differ in the last bits (an episode's reward by
+        # ~6e-11), which would change the residual environment's episodes
+        if self.controller is None:
+            self.run.reference.tabulate(period * np.arange(int(round(spec.t_end_s / period)) + 1))
         # the observation's sensors read the platform too; the base controller gets its own error from the
         # same noisy readings (same seed, same draws)
         self.sensors = Sensors(self.scenario.sensors, period, self.run.reference, "platform")

@@ -137,3 +137,21 @@ def test_cases_on_one_recording_share_one_network_fit(tmp_path, monkeypatch):
                                                    "fused", 3)
     np.testing.assert_array_equal(cached, fresh)
     assert sorted(fits) == [3, 3, 5]  # the fresh fit; the cached one was read (the cases' measurement: fused)
+
+
+def test_the_cases_run_on_all_cores_by_default(monkeypatch):
+    import joblib
+
+    seen = []
+
+    class Recording(joblib.Parallel):
+        def __init__(self, n_jobs=None, **kwargs):
+            seen.append(n_jobs)
+            super().__init__(n_jobs=1, **kwargs)
+
+    monkeypatch.setattr(joblib, "Parallel", Recording)
+    jobs = [joblib.delayed(abs)(-1), joblib.delayed(abs)(-2)]
+    assert sweep_module._parallel(jobs, None, None, False, "cases") == [1, 2]
+    assert sweep_module._parallel(jobs, 1, None, False, "cases") == [1, 2]
+    assert sweep_module._parallel(jobs, 3, None, False, "cases") == [1, 2]
+    assert seen == [-1, 1, 3]  # joblib's -1: one process per core (os.cpu_count(), the machine's 2 here)

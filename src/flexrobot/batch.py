@@ -46,12 +46,15 @@ def _advance_batch(shared, own, tau, n_steps, active, k, status):
     """:func:`flexrobot.stepper._advance` of ``n_steps`` steps for each plant p with ``active[p]`` and
     ``status[p] == _OK``, from grid step ``k[p]`` with the torques ``tau[p]`` (1, 3) held (N m), no log. ``shared``:
     the entries of :meth:`Stepper.kernel_arguments` that are not :attr:`Stepper.OWN_ARGUMENTS`; ``own``: those,
-    stacked over the plants. Updates ``k[p]`` by the steps done and ``status[p]`` by the step's status."""
+    stacked over the plants. Updates ``k[p]`` by the steps done and ``status[p]`` by the step's status; returns
+    the number of plants whose status is not _OK."""
     kd, drive, drive_index, coef, tol, max_iter, bounds, heads, ee_ptr, ee_col, log_q, log_lam, refresh_tol = shared
     (q, v, acc, a, lam, mass, force, phi, phi_q, scalars, tk, tc, hf, hw, hprev, touch, wt, sf, u_ptr, u_col, lu, piv,
      flags, q1, v1, acc1, lam1, sol, last, counters, axial, axial_now) = own
+    failed = 0
     for p in range(q.shape[0]):
         if not active[p] or status[p] != _OK:
+            failed += status[p] != _OK
             continue
         counters[p, 2] = 0
         status[p] = _advance(kd, drive, drive_index, k[p], tau[p], n_steps, coef, tol, max_iter, q[p], v[p], acc[p],
@@ -60,6 +63,8 @@ def _advance_batch(shared, own, tau, n_steps, active, k, status):
                              piv[p], flags[p], q1[p], v1[p], acc1[p], lam1[p], sol[p], last[p], 0, log_q, log_lam,
                              counters[p], axial[p], axial_now[p], refresh_tol)
         k[p] += counters[p, 2]
+        failed += status[p] != _OK
+    return failed
 
 
 @njit(cache=True)
@@ -237,7 +242,9 @@ class PlantBatch:
             if mask.shape != (n,) or mask.dtype != np.bool_:
                 raise FlexrobotError(f"PlantBatch.advance: active must be {n} booleans, got {mask.dtype} {mask.shape}")
         self._held[:, 0, :] = tau
-        _advance_batch(self._shared, self._own, self._held, steps, mask, self._k, self._status)
+        failed = _advance_batch(self._shared, self._own, self._held, steps, mask, self._k, self._status)
+        if failed == len(self._errors):
+            return
         for i in np.flatnonzero(self._status != _OK):
             if i not in self._errors:
                 last = self._own[_LAST][i]
@@ -337,6 +344,11 @@ class PlantBatch:
     def state(self, i: int) -> IntegratorState:
         """Plant ``i``'s state (t, q, q_dot, q_ddot, a, lambda): a copy.
 
+        Parameters
+        ----------
+        i : int
+            The plant, in [0, N).
+
         Examples
         --------
         >>> import numpy as np
@@ -369,6 +381,11 @@ class PlantBatch:
 
     def member(self, i: int) -> "BatchMember":
         """Plant ``i`` seen as one plant (:class:`BatchMember`).
+
+        Parameters
+        ----------
+        i : int
+            The plant, in [0, N).
 
         Examples
         --------

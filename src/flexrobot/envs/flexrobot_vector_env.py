@@ -203,7 +203,12 @@ class FlexRobotVectorEnv(VectorEnv):
         return tuple(env.render() for env in self.envs)
 
     def close_extras(self, **kwargs):
-        """Close the environments and drop the batch.
+        """Close the environments and drop the batch (``VectorEnv.close`` calls it).
+
+        Parameters
+        ----------
+        **kwargs
+            ``VectorEnv.close``'s keyword arguments (none used).
 
         Examples
         --------

@@ -92,6 +92,19 @@ def plants_section(sizes, periods, repeat):
               f"{cs / cb:5.2f} | {bool((qb == qs).all())}")
 
 
+def overhead_section(sizes, calls=2000):
+    """The cost of a call that takes no step: Python, numba's dispatch (the arguments' types), the loop."""
+    import timeit
+
+    template = RobotPlant(default_config(), P0_M)
+    hold = template.holding_torques
+    template.advance(template.t, hold)
+    alone = min(timeit.repeat(lambda: template.advance(template.t, hold), number=calls, repeat=5)) / calls
+    line = ", ".join(f"N = {n}: {1e6 * min(timeit.repeat(lambda: b.advance(0.0, tau), number=calls, repeat=5)) / calls:.1f}"
+                     for n in sizes for b, tau in [(PlantBatch([template] * n), np.zeros((n, 3)))])
+    print(f"   a call of no step (us, wall, best of 5): RobotPlant.advance {1e6 * alone:.1f}; PlantBatch.advance {line}")
+
+
 def single(steps, **kwargs):
     env = gym.make(ENV_ID, **ENV_OPTIONS, **kwargs)
     _, info = env.reset(seed=0)
@@ -209,6 +222,7 @@ def main():
     args = ap.parse_args()
     print(f"load average {os.getloadavg()}, {os.cpu_count()} cores")
     plants_section(args.plants, args.periods, args.repeat)
+    overhead_section(args.plants)
     if not args.no_env:
         env_section(args.plants, args.steps, args.repeat, args.async_max)
     if args.prange:

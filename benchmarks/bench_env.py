@@ -117,8 +117,9 @@ def single(steps, **kwargs):
         if terminated or truncated:
             env.reset()
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
+    reset_cpu, _, _ = timed(lambda _: env.reset(seed=1), 3)
     env.close()
-    return steps / cpu, steps / wall
+    return steps / cpu, steps / wall, reset_cpu
 
 
 def _make():
@@ -148,10 +149,10 @@ def vector(kind, n, steps, repeat):
 
 def env_section(sizes, steps, repeat, async_max):
     print(f"2. environment {ENV_ID}, smooth circle, unloaded, 1 kHz control; env-steps/s (CPU; wall in brackets)")
-    c, w = single(steps * 4)
-    print(f"   single env, direct torques:   {c:7.0f} ({w:6.0f})")
-    c, w = single(steps, base_controller="ctc")
-    print(f"   single env, residual on ctc:  {c:7.0f} ({w:6.0f})")
+    c, w, r = single(steps * 4)
+    print(f"   single env, direct torques:   {c:7.0f} ({w:6.0f}); a reset {1e3 * r:.0f} ms CPU (median of 3)")
+    c, w, r = single(steps, base_controller="ctc")
+    print(f"   single env, residual on ctc:  {c:7.0f} ({w:6.0f}); a reset {1e3 * r:.0f} ms CPU (median of 3)")
     print(f"   N | FlexRobotVectorEnv | SyncVectorEnv | AsyncVectorEnv (wall) | ratio batch / sync (CPU)   "
           f"[{steps} vector steps, medians of {repeat}]")
     for n in sizes:

@@ -14,8 +14,8 @@ therefore follows the same trajectory, bit for bit, as the same plant advanced a
 A plant whose step fails (Newton does not converge, a non-finite state, a singular matrix) stops there with
 its last converged state and its message; the others go on (:attr:`PlantBatch.failed`, :meth:`PlantBatch.check`).
 
-The loop over the plants is sequential: with ``numba.prange`` on the machine's 2 cores the same results were
-obtained at no gain in throughput (docs/performance.md, "Batched runs").
+The loop over the plants is sequential: with ``numba.prange`` on the project's 2 shared cores the results were
+the same and the throughput lower at every N (docs/performance.md, "Batched runs").
 """
 
 from __future__ import annotations
@@ -32,8 +32,8 @@ from .stepper import _OK, Stepper, _advance, failure_message
 
 #: Columns of :meth:`PlantBatch.measure` before the strains: drive angles (rad), drive rates (rad/s), platform
 #: centre (m), its velocity (m/s); then the root strains (:func:`~flexrobot.sensors.strain_output`), if any.
-MEASURE_COLUMNS = tuple(f"{name}{i}" for name in ("theta1_rad_", "theta1_dot_rad_s_", "platform_m_", "platform_dot_m_s_")
-                        for i in (1, 2, 3))
+MEASURE_COLUMNS = (tuple(f"theta1_{i}_rad" for i in "123") + tuple(f"theta1_dot_{i}_rad_s" for i in "123")
+                   + tuple(f"p{axis}_m" for axis in "xyz") + tuple(f"p_dot{axis}_m_s" for axis in "xyz"))
 
 
 #: Where ``last`` (:func:`~flexrobot.stepper._advance`'s, argument 38 of :meth:`Stepper.kernel_arguments`) is

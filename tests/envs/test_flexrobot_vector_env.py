@@ -37,6 +37,7 @@ def test_vector_env_equals_sync_vector_env_of_single_envs(mode):
         actions = rng.uniform(-0.2, 0.2, (N_ENVS, 3)).astype(np.float32)
         a, b = ours.step(actions), theirs.step(actions)
         _assert_same(a, b)
+        assert ours.observation_space.contains(a[0]) and a[1].dtype == np.float64
         ends += int(a[3].sum())
     assert ends >= N_ENVS  # every environment reached its episode's end and was reset
     ours.close()

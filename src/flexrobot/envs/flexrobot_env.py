@@ -82,7 +82,8 @@ class ClosedLoopAdapter:
         self.controller = self.run.controller
         period = self.run.period_s
         # the desired motion at the episode's control instants in one pass (as Run.closed_loop does), for the
-        # sensors' error: the same observations bit for bit, 4x faster steps. Not with a base controller: its
+        # sensors' error: the same observations bit for bit, several times faster steps (docs/performance.md,
+        # "Batched runs"). Not with a base controller: its
         # torques read the reference too, and from the table they differ in the last bits (an episode's reward by
         # ~6e-11), which would change the residual environment's episodes
         if self.controller is None:

@@ -17,7 +17,8 @@ kept in ``.mutation/`` and resumed; a module whose source changed starts again. 
 random (seeded) sample of N mutants of each module; ``--retest-survivors`` runs the survivors again (after
 new tests were written); ``--report`` only prints the table of the sessions so far. The table (killed /
 total per module) goes to stdout and ``.mutation/report.md``, the survivors' diffs to
-``.mutation/survivors/<module>.txt``. Columns: mutants (of the kept operators), run (of them, so far),
+``.mutation/survivors/<module>.txt``. Columns: mutants (of the kept operators, outside the decorators of
+``skip_decorators``), run (of them, so far),
 killed (a test failed or the run timed out), survived, incompetent (the mutant could not run), pending,
 score = killed / (killed + survived).
 """
@@ -25,6 +26,7 @@ score = killed / (killed + survived).
 from __future__ import annotations
 
 import argparse
+import ast
 import hashlib
 import os
 import random
@@ -49,6 +51,26 @@ def _load_config() -> dict:
 
 def _key(module: str) -> str:
     return module.removesuffix(".py").replace("/", ".")
+
+
+def _decorator_lines(source: Path, names) -> set[int]:
+    """The lines of the module's decorators called ``names`` (e.g. ``@njit(cache=True, fastmath=...)``)."""
+    lines = set()
+    for node in ast.walk(ast.parse(source.read_text())):
+        for d in getattr(node, "decorator_list", ()):
+            f = d.func if isinstance(d, ast.Call) else d
+            if getattr(f, "id", getattr(f, "attr", None)) in names:
+                lines.update(range(d.lineno, d.end_lineno + 1))
+    return lines
+
+
+def _kept_filter(settings: dict, source: Path):
+    """The predicate of the mutants counted: every mutation of a kept operator and none in a decorator named
+    in ``settings.skip_decorators`` (with NUMBA_DISABLE_JIT=1 the arguments of ``@njit`` do nothing:
+    ``cache=True`` -> ``False`` and the like are equivalent by construction)."""
+    keep = re.compile("|".join(f"(?:{op})" for op in settings["operators"]))
+    skip = _decorator_lines(source, settings.get("skip_decorators", ()))
+    return lambda w: all(keep.match(m.operator_name) and m.start_pos[0] not in skip for m in w.mutations)
 
 
 def _copy_tree() -> None:
@@ -91,7 +113,9 @@ def _session(module: str, tests: list[str], settings: dict, sample: int | None, 
     key = _key(module)
     db_path, cfg_path, stamp = WORK / f"{key}.sqlite", WORK / f"{key}.toml", WORK / f"{key}.stamp"
     source = TREE / "src" / "flexrobot" / module
-    digest = hashlib.sha256(source.read_bytes() + repr(settings).encode()).hexdigest()
+    # what the mutants' results depend on (skip_decorators only chooses which are counted: no new session)
+    digest = hashlib.sha256(source.read_bytes() + repr({k: v for k, v in settings.items()
+                                                        if k != "skip_decorators"}).encode()).hexdigest()
     t0 = time.perf_counter()
     baseline = subprocess.run(_test_command(tests).split(), cwd=TREE, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - t0
@@ -109,12 +133,16 @@ def _session(module: str, tests: list[str], settings: dict, sample: int | None, 
         db_path.unlink(missing_ok=True)
         _cosmic_ray("init", str(cfg_path), str(db_path), env=env)
         stamp.write_text(digest)
-    keep = re.compile("|".join(f"(?:{op})" for op in settings["operators"]))
+    keep = _kept_filter(settings, source)
+    keep_operator = re.compile("|".join(f"(?:{op})" for op in settings["operators"]))
     skipped = WorkResult(worker_outcome=WorkerOutcome.SKIPPED, output="operator not kept or not in the sample")
     with use_db(str(db_path), WorkDB.Mode.open) as db:
         items = sorted(db.work_items, key=lambda w: w.job_id)
-        kept = [w for w in items if all(keep.match(m.operator_name) for m in w.mutations)]
+        # the seeded order of the kept operators' mutants, then the decorators' left out (the samples of the
+        # sessions measured before skip_decorators keep their order)
+        kept = [w for w in items if all(keep_operator.match(m.operator_name) for m in w.mutations)]
         random.Random(settings["seed"]).shuffle(kept)
+        kept = [w for w in kept if keep(w)]
         chosen = {w.job_id for w in (kept if sample is None else kept[:sample])}
         results = dict(db.results)
         with db._session_maker.begin() as session:  # un-skip the chosen ones, skip the others still pending
@@ -150,10 +178,12 @@ def _tally(db_path: Path, keep):
     killed, survived, incompetent, pending, diffs = 0, 0, 0, 0, []
     with use_db(str(db_path), WorkDB.Mode.open) as db:
         items = {w.job_id: w for w in db.work_items}
-        kept = sum(1 for w in items.values() if all(keep.match(m.operator_name) for m in w.mutations))
+        kept = sum(1 for w in items.values() if keep(w))
         results = dict(db.results)
         for job_id, w in items.items():
             r = results.get(job_id)
+            if not keep(w):
+                continue
             if r is None:
                 pending += 1
             elif r.worker_outcome == WorkerOutcome.SKIPPED:
@@ -170,7 +200,6 @@ def _tally(db_path: Path, keep):
 
 
 def _report(modules: list[str], settings: dict) -> str:
-    keep = re.compile("|".join(f"(?:{op})" for op in settings["operators"]))
     lines = ["| module | mutants | run | killed | survived | incompetent | pending | score |",
              "|---|---|---|---|---|---|---|---|"]
     (WORK / "survivors").mkdir(parents=True, exist_ok=True)
@@ -178,7 +207,8 @@ def _report(modules: list[str], settings: dict) -> str:
         db_path = WORK / f"{_key(module)}.sqlite"
         if not db_path.exists():
             continue
-        k, s, inc, pend, kept, diffs = _tally(db_path, keep)
+        source = (TREE if TREE.exists() else ROOT) / "src" / "flexrobot" / module
+        k, s, inc, pend, kept, diffs = _tally(db_path, _kept_filter(settings, source))
         score = f"{100.0 * k / (k + s):.1f} %" if k + s else "-"
         lines.append(f"| {module} | {kept} | {k + s + inc} | {k} | {s} | {inc} | {pend} | {score} |")
         (WORK / "survivors" / f"{_key(module)}.txt").write_text("\n".join(diffs))

@@ -70,8 +70,6 @@ def _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, have_pr
                 h = mass[i, j] + c_c * tc[i, j] + c_k * tk[i, j]
                 hw[i, j] = h
                 big = max(big, abs(h))
-    if not big > 0.0:
-        return False
     for b in range(nb):
         s, e = bounds[1 + b], bounds[2 + b]
         for i in range(s, e):
@@ -127,7 +125,7 @@ def _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, have_pr
                         acc += wt[k, j] * wt[l, j]
             sf[k, l] = acc
             sf[l, k] = acc
-    return m == 0 or _cholesky_block(sf, 0, m)
+    return _cholesky_block(sf, 0, m)
 
 
 @njit(cache=True, fastmath=_FAST)
@@ -140,22 +138,21 @@ def _solve_blocks(hf, u_ptr, u_col, bounds, touch, wt, sf, x):
         for z in range(u_ptr[i], u_ptr[i + 1]):
             acc -= hf[i, u_col[z]] * x[u_col[z]]
         x[i] = acc / hf[i, i]
-    if m > 0:
-        for k in range(m):
-            acc = -x[n + k]
-            for b in range(nb):
-                if touch[k, b]:
-                    for j in range(bounds[1 + b], bounds[2 + b]):
-                        acc += wt[k, j] * x[j]
-            x[n + k] = acc
-        _forward_block(sf, 0, m, x[n:])
-        _backward_block(sf, 0, m, x[n:])
-        for k in range(m):
-            yk = x[n + k]
-            for b in range(nb):
-                if touch[k, b]:
-                    for j in range(bounds[1 + b], bounds[2 + b]):
-                        x[j] -= wt[k, j] * yk
+    for k in range(m):  # the Schur complement's solve (nothing to do without constraints)
+        acc = -x[n + k]
+        for b in range(nb):
+            if touch[k, b]:
+                for j in range(bounds[1 + b], bounds[2 + b]):
+                    acc += wt[k, j] * x[j]
+        x[n + k] = acc
+    _forward_block(sf, 0, m, x[n:])
+    _backward_block(sf, 0, m, x[n:])
+    for k in range(m):
+        yk = x[n + k]
+        for b in range(nb):
+            if touch[k, b]:
+                for j in range(bounds[1 + b], bounds[2 + b]):
+                    x[j] -= wt[k, j] * yk
     for i in range(n):  # U^-T
         xi = x[i] / hf[i, i]
         x[i] = xi

@@ -527,9 +527,9 @@ def design_strain_damping(loop: SampledServoLoop, mode="first", gain: float | No
             tracked = follow(tracked, eig)
             candidates.append((min(damping_ratio(zk, loop.period_s) for zk in tracked), g))
             g *= GAIN_RATIO
-        start = min(damping_ratio(z[k], loop.period_s) for k in group)
-        best = max([c for c in candidates if c[1] <= margin * limit], default=(start, 0.0))
-        gain = best[1] if best[0] > start else 0.0
+        # the loop without the feedback (g = 0) unless a candidate below the cap damps the group better
+        start = (min(damping_ratio(z[k], loop.period_s) for k in group), 0.0)
+        gain = max([start] + [c for c in candidates if c[1] <= margin * limit])[1]
     return gain * direction, mode, limit, gain
 
 

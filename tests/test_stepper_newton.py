@@ -18,7 +18,9 @@ from flexrobot.errors import SimulationError
 from flexrobot.integrators import GeneralizedAlpha, IntegratorState, _lu_solve, kkt_matrix
 from flexrobot.kinematics import Kinematics
 from flexrobot.runs import Scenario
-from flexrobot.stepper import (Stepper, _factor_blocks, _factor_dense, _solve_blocks, constraint_errors)
+from flexrobot import stepper as stepper_module
+from flexrobot.stepper import (REFACTOR_AFTER, Stepper, _factor_blocks, _factor_dense, _solve_blocks,
+                               constraint_errors)
 from flexrobot.system import RobotModel
 from flexrobot.trajectories import smooth_circle
 
@@ -154,10 +156,9 @@ def test_factors_are_reused_across_steps_and_refreshed_by_the_axial_forces(presc
     assert 25 <= it_reuse <= 25 * 4 and 25 <= it_fresh <= 25 * 4
 
 
-def test_stale_factors_from_elsewhere_are_refactorised_and_give_the_same_step():
-    """Factors left from another configuration (the stepper's state jumped from one point of the workspace to
-    another with a different payload sag) contract Newton slowly: the stepper refactorises within the step and
-    converges to what a fresh stepper gives."""
+def _jump(tol):
+    """A stepper used for 3 steps at one point of the workspace (5 kg payload) and a state at another point: the
+    stepper's factors are stale there. Returns (model, the stepper, the other state, the drive torques N m)."""
     model, _, state = _free_start(load=5.0)
     cfg = Scenario().plant_config(_small(5.0))
     kin = Kinematics(cfg)
@@ -166,10 +167,18 @@ def test_stale_factors_from_elsewhere_are_refactorised_and_give_the_same_step():
     v, acc, lam = consistent_state(ConstrainedSystem(model), q1, np.zeros(model.n_coordinates), 0.0)
     other = IntegratorState(t=0.0, q=q1, v=v, acc=acc, a=acc.copy(), lam=lam)
     tau = np.array([-10.0, -14.0, -9.0])
-    used = Stepper(model, H, tol=1e-11)
+    used = Stepper(model, H, tol=tol)
     used.advance(used.state_arrays(state), 3, tau)
+    used._refresh_tol = np.inf  # only the Newton iteration's own rules can trigger a refactorisation
+    return model, used, other, tau
+
+
+def test_stale_factors_from_elsewhere_are_refactorised_and_give_the_same_step():
+    """Factors left from another configuration (the stepper's state jumped from one point of the workspace to
+    another with a different payload sag) contract Newton slowly: the stepper refactorises within the step and
+    converges to what a fresh stepper gives."""
+    model, used, other, tau = _jump(1e-11)
     before = used.factorizations
-    used._refresh_tol = np.inf  # only the slow contraction can trigger the refactorisation
     jumped = used.advance(used.state_arrays(other), 2, tau)
     fresh = Stepper(model, H, tol=1e-11)
     ref = fresh.advance(fresh.state_arrays(other), 2, tau)
@@ -185,14 +194,95 @@ def test_stale_factors_from_elsewhere_are_refactorised_and_give_the_same_step():
     np.testing.assert_allclose(jumped.lam, s_py.lam, rtol=0, atol=1e-8 * np.abs(s_py.lam).max())
 
 
+def test_slowly_contracting_steps_stop_with_q_and_the_multipliers_converged():
+    """After the jump Newton contracts slowly (stale factors, then fresh ones far from the solution): the stop
+    still waits for both the coordinates and the multipliers (their own contraction and relative tolerance),
+    against the Python integrator at 1e-13 after 3 steps at tol 1e-9. Measured: q 4.9e-14 m/rad, lambda 2.1e-10
+    of max |lambda| (23 N); the promises are tol = 1e-9 and LAMBDA_TOL tol = 1e-8. Without the multipliers'
+    test the same steps leave q 4e-10 and lambda 2e-6 off."""
+    model, used, other, tau = _jump(1e-9)
+    state = used.advance(used.state_arrays(other), 3, tau)
+    integ = GeneralizedAlpha(ConstrainedSystem(model), H, tol=1e-13)
+    s_py = other
+    for _ in range(3):
+        s_py = integ.step(s_py, tau)
+    assert np.abs(state.q - s_py.q).max() < 1e-13
+    assert np.abs(state.lam - s_py.lam).max() < 5e-10 * np.abs(s_py.lam).max()
+
+
+def test_fresh_factors_serve_the_rest_of_the_step_old_ones_at_most_refactor_after_iterations():
+    """The module's refactorisation rules, seen in the counters step by step after the jump: factors computed
+    in a step are not old (neither rule refactorises them again in that step: at most one factorisation per
+    step), and a step on old factors refactorises once it has needed REFACTOR_AFTER iterations on them (a step
+    without a factorisation takes at most that many). Measured at tol 1e-9: (iterations, factorisations) =
+    (6, 1), (4, 1), (5, 1); no step converges on the old factors alone here."""
+    _, used, other, tau = _jump(1e-9)
+    state = used.state_arrays(other)
+    rows = []
+    for _ in range(3):
+        its, facts = used.iterations, used.factorizations
+        used.advance(state, 1, tau)
+        rows.append((used.iterations - its, used.factorizations - facts))
+    assert rows[0][1] == 1  # the stale factors were replaced in the step after the jump
+    assert all(f <= 1 for _, f in rows), rows
+    assert all(its <= REFACTOR_AFTER for its, f in rows if f == 0), rows
+    assert sum(its for its, _ in rows) > 3 * REFACTOR_AFTER  # the rules were exercised: steps of > 3 iterations
+
+
+def test_first_step_takes_no_error_estimate_from_a_contraction_of_one(prescribed):
+    """A fresh stepper has no contraction estimate yet (the carried estimates start at 1): its first iteration
+    cannot take the theta / (1 - theta) test, which would divide by zero (a ZeroDivisionError in the compiled
+    kernel; with the JIT off, a floating-point error under ``np.errstate``)."""
+    run, s0 = prescribed
+    stepper = Stepper(run.model, H, drive_angles=run.drive.table[:, 0, :])
+    np.testing.assert_array_equal(stepper._last[3:], 1.0)
+    with np.errstate(all="raise"):
+        stepper.advance(stepper.state_arrays(s0), 2)
+    assert stepper.iterations >= 2
+
+
+def _interpreted_loop(monkeypatch, refuse_dense=False):
+    """Run the step loop as Python (``py_func`` of the compiled ``_advance``; the function itself with the JIT
+    off) with the structured factorisation refused, as for a non-symmetric iteration matrix, and the dense LU
+    too if ``refuse_dense``."""
+    monkeypatch.setattr(stepper_module, "_advance", getattr(stepper_module._advance, "py_func",
+                                                            stepper_module._advance))
+    monkeypatch.setattr(stepper_module, "_factor_blocks", lambda *args: False)
+    if refuse_dense:
+        monkeypatch.setattr(stepper_module, "_factor_dense", lambda *args: False)
+
+
+def test_refused_structured_factors_make_the_step_loop_use_the_dense_lu(prescribed, monkeypatch):
+    """With the structured factorisation refused, every step is solved by the dense LU of the whole KKT matrix:
+    the same steps (q to 1e-11 m/rad; measured 3e-16), the same factorisation count."""
+    run, s0 = prescribed
+    steppers = [Stepper(run.model, H, tol=1e-12, drive_angles=run.drive.table[:, 0, :]) for _ in range(2)]
+    states = [st.state_arrays(s0) for st in steppers]
+    steppers[0].advance(states[0], 4)
+    _interpreted_loop(monkeypatch)
+    steppers[1].advance(states[1], 4)
+    assert steppers[1]._flags[1] == 1  # the dense LU was used
+    np.testing.assert_allclose(states[1].q, states[0].q, rtol=0, atol=1e-11)
+    assert steppers[1].factorizations == steppers[0].factorizations
+    # both refused: the matrix is singular, named with the step's time; the state stays at the last step
+    _interpreted_loop(monkeypatch, refuse_dense=True)
+    q4 = states[1].q.copy()
+    steppers[1]._flags[0] = 0  # refactorise at the next step
+    with pytest.raises(SimulationError, match=r"t = 0\.005 s: the Newton iteration matrix is singular"):
+        steppers[1].advance(states[1], 2)
+    assert states[1].t == pytest.approx(4 * H)
+    np.testing.assert_array_equal(states[1].q, q4)
+
+
 def test_log_rows_are_the_grid_points_every_kth_step(prescribed):
     run, s0 = prescribed
     stepper = Stepper(run.model, H, drive_angles=run.drive.table[:, 0, :])
     log = (np.zeros((4, stepper.n)), np.zeros((4, stepper.m)))
     state = stepper.state_arrays(s0)
-    seen = []
+    seen, after = [], [s0.q]
     for k in range(1, 9):  # one step per call: the state after step k, t = k h
         stepper.advance(state, 1, every=2, log=log)
+        after.append(state.q.copy())
         if k % 2 == 0:
             seen.append((state.q.copy(), state.lam.copy()))
     assert stepper.logged == 4
@@ -207,6 +297,12 @@ def test_log_rows_are_the_grid_points_every_kth_step(prescribed):
     again.advance(s3, 3, every=2, log=log2)
     assert again.logged == 2 and s3.t == pytest.approx(6 * H)
     np.testing.assert_allclose(log2[0], [seen[1][0], seen[2][0]], rtol=0, atol=1e-12)
+    # the steps of one call counted on the grid too: 8 steps, every third, log t = 3 h and 6 h
+    third = Stepper(run.model, H, drive_angles=run.drive.table[:, 0, :])
+    log3 = (np.zeros((2, stepper.n)), np.zeros((2, stepper.m)))
+    third.advance(third.state_arrays(s0), 8, every=3, log=log3)
+    assert third.logged == 2
+    np.testing.assert_allclose(log3[0], [after[3], after[6]], rtol=0, atol=1e-12)
 
 
 def test_constraint_errors_are_the_closure_residuals(prescribed):

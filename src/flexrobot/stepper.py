@@ -322,7 +322,7 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
             if it > 0:
                 theta = dq / dq_prev if dq_prev > 0.0 else 0.0
                 theta_l = dl / dl_prev if dl_prev > 0.0 else 0.0
-            if theta < 1.0 and theta_l < 1.0:  # errors left after this correction (Hairer & Wanner)
+            if max(theta, theta_l) < 1.0:  # errors left after this correction (Hairer & Wanner)
                 if (theta / (1.0 - theta) * dq <= tol * max(1.0, _max_abs(q1))
                         and theta_l / (1.0 - theta_l) * dl <= LAMBDA_TOL * tol * max(1.0, _max_abs(lam1))
                         and last[2] <= 10.0 * tol):

@@ -21,7 +21,7 @@ phi_k, psi_k; psi_k^H phi_k = 1) moves to first order by dz_k = (psi_k^H U) K (V
 K_ij proportional to -Re(conj(z_k) b_i c_j) (summed over the target and the modes of its band) shrinks |z_k| at
 the fastest rate: the target's damping grows with the gain while the other modes see an indefinite perturbation
 (spill-over). The gain is the one with the best damping of the band on a geometric sequence, capped at half the
-first gain at which an eigenvalue of P leaves the unit circle (a gain margin of 2 in the sampled linear model):
+first gain at which an eigenvalue of P reaches the unit circle (a gain margin of 2 in the sampled linear model):
 this eigenvalue check is the stability argument for the non-collocated loop, repeated at the other loads and
 points in docs/control.md (it is local: the linearisation about the static equilibrium).
 
@@ -514,8 +514,8 @@ def design_strain_damping(loop: SampledServoLoop, mode="first", gain: float | No
     limit = np.inf
     if gain is None:
         # a geometric sequence from a gain that moves the target by ~1e-4 of |z| to first order, following the
-        # group's eigenvalues from gain to gain (nearest neighbour), until P(K) has an eigenvalue outside the unit
-        # circle; keep the gain with the best least damping of the group below half that limit
+        # group's eigenvalues from gain to gain (nearest neighbour), until P(K) has an eigenvalue on or outside
+        # the unit circle; keep the gain with the best least damping of the group below half that limit
         b = left[mode] @ loop.input_map
         unit = 1.0 / max(abs(b @ direction @ (loop.output_rows @ right[:, mode])), 1e-300)
         tracked, g, candidates = [z[k] for k in group], 1e-4 * unit, []

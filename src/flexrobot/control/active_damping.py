@@ -487,23 +487,23 @@ def design_strain_damping(loop: SampledServoLoop, mode="first", gain: float | No
     zero = np.zeros((3, 6))
     z, s, right, left = loop.modes(zero)
     zeta = -s.real / np.abs(s)
+    # each mode's modal gain |psi^H U| |V phi|: how far the feedback reaches it
+    reach = np.array([np.linalg.norm(left[k] @ loop.input_map) * np.linalg.norm(loop.output_rows @ right[:, k])
+                      for k in range(len(s))])
     if mode is None:
         mode = int(np.argmin(np.where(np.abs(s) < 2 * np.pi * MAX_TARGET_HZ, zeta, np.inf)))
     elif mode == "first":
-        gains = np.array([np.linalg.norm(left[k] @ loop.input_map) * np.linalg.norm(loop.output_rows @ right[:, k])
-                          for k in range(len(s))])
         lightly = zeta < LIGHT_DAMPING  # the reach is measured among these (a servo with a rate filter has
         # well-damped filter modes near the links' pair that the feedback reaches far better: 61-67 Hz, zeta ~1)
-        light = np.nonzero(lightly & (gains >= REACH * gains[lightly].max(initial=0.0)))[0]
+        light = np.nonzero(lightly & (reach >= REACH * reach[lightly].max(initial=0.0)))[0]
         if not len(light):
             raise FlexrobotError(f"strain damping: no oscillatory mode damped less than {LIGHT_DAMPING}")
         mode = int(light[0])
     f_target = abs(s[mode])
     band = np.nonzero((np.abs(np.abs(s) - f_target) < BAND * f_target) & ((zeta < LIGHT_DAMPING) | (np.arange(len(s)) == mode)))[0]
-    reach = {k: np.linalg.norm(left[k] @ loop.input_map) * np.linalg.norm(loop.output_rows @ right[:, k]) for k in band}
     # the band's lightly damped modes the feedback reaches (the others, e.g. the 78 Hz mode the drives barely move,
     # or the well-damped modes of the rate split's filter, are left out of the direction and of the damping measure)
-    group = [k for k in band if reach[k] >= REACH * max(reach.values())]
+    group = [k for k in band if reach[k] >= REACH * reach[band].max()]
     direction = np.zeros((3, 6))
     for k in group:
         b = left[k] @ loop.input_map  # psi^H U (3,)

@@ -238,3 +238,114 @@ def test_modes_keep_the_band_between_min_hz_and_the_sampling_limit(standin):
     f2, _ = loop.damping_ratios(np.zeros((3, 6)), 2.0)
     f60, _ = loop.damping_ratios(np.zeros((3, 6)), 60.0)
     assert np.any(f2 < 50.0) and 0 < len(f60) < len(f2) - 3  # 30, 36, 43, 50 Hz dropped
+
+
+# -- the design's comparisons at their boundaries, on loops with known eigenvalues ------------------------------
+
+
+#: the diagonal loops' period (s): a power of two, so that s = log(z) / T_EXACT adds no rounding
+T_EXACT = 2.0 ** -10
+
+
+def _diagonal_loop(z, input_map=None, output_rows=None):
+    """A sampled loop of period T_EXACT whose one-period map is P(K) = diag(z) + U K V (its matrices set
+    directly): at K = 0 its eigenvalues are z exactly (LAPACK returns a diagonal matrix's entries) and its
+    eigenvectors the unit vectors; U, V default to ones (every mode reached)."""
+    n = len(z)
+    loop = object.__new__(SampledServoLoop)
+    loop.period_s = T_EXACT
+    loop.p0 = np.diag(np.asarray(z, dtype=complex))
+    loop.input_map = np.ones((n, 3)) if input_map is None else input_map
+    loop.output_rows = np.ones((6, n)) if output_rows is None else output_rows
+    return loop
+
+
+def _sampled(hz, zeta):
+    """z = exp(s T_EXACT) of a mode of natural frequency ``hz`` and damping ratio ``zeta``."""
+    w = 2 * np.pi * hz
+    return np.exp(complex(-zeta * w, w * np.sqrt(1 - zeta ** 2)) * T_EXACT)
+
+
+def _exactly(z0, quantity, target):
+    """z within ulps of z0 (its modulus and angle moved) such that quantity(s), s = log(z) / T_EXACT computed as
+    the loop computes it, equals ``target`` exactly."""
+    angle, radius = np.angle(z0), abs(z0)
+    for i in range(-20, 21):
+        for k in range(-40, 41):
+            z = (radius + i * np.spacing(radius)) * np.exp(1j * (angle + k * np.spacing(angle)))
+            if quantity(np.log(np.array([z]).astype(complex))[0] / T_EXACT) == target:
+                return z
+    raise AssertionError("no such z")
+
+
+def test_the_modes_band_is_open_at_min_hz_and_at_the_sampling_limit():
+    """``modes``: 2 pi min_hz < Im s < 0.9 pi / T, both strict (a mode exactly on either end is left out), as
+    ``elastic_modes``' Im s > 2 pi min_hz."""
+    low = _exactly(np.exp(complex(-10.0, 2 * np.pi * 40.0) * T_EXACT), lambda s: s.imag, 2 * np.pi * 40.0)
+    high = _exactly(np.exp(complex(-10.0, 0.9 * np.pi / T_EXACT) * T_EXACT), lambda s: s.imag, 0.9 * np.pi / T_EXACT)
+    inside = _sampled(100.0, 0.05)
+    z, s, _, _ = _diagonal_loop([low, inside, high]).modes(np.zeros((3, 6)), min_hz=40.0)
+    np.testing.assert_array_equal(z, [inside])
+    assert len(_diagonal_loop([low, high]).modes(np.zeros((3, 6)), min_hz=39.0)[0]) == 1  # the low one
+    a = np.diag([complex(-1.0, 2 * np.pi * 40.0), complex(-1.0, 2 * np.pi * 41.0)])
+    s, _, _ = elastic_modes(a, min_hz=40.0)
+    np.testing.assert_array_equal(s, [a[1, 1]])
+
+
+def test_the_least_damped_target_is_strictly_below_max_target_hz():
+    """``mode=None``: a lighter mode exactly at |s| = 2 pi MAX_TARGET_HZ is above the gauges' band; the target
+    is the least damped mode below it."""
+    from flexrobot.control.active_damping import MAX_TARGET_HZ
+
+    edge = _exactly(_sampled(MAX_TARGET_HZ, 0.01), np.abs, 2 * np.pi * MAX_TARGET_HZ)
+    loop = _diagonal_loop([_sampled(100.0, 0.05), edge, _sampled(60.0, 0.2)])
+    z, _, _, _ = loop.modes(np.zeros((3, 6)))
+    _, mode, _, _ = design_strain_damping(loop, mode=None, gain=1.0)
+    assert z[mode] == _sampled(100.0, 0.05)
+
+
+def test_a_mode_reached_at_exactly_reach_of_the_best_counts():
+    """The reach |psi^H U| |V phi| of a mode at exactly REACH times the best: the lowest lightly damped such
+    mode is the "first" target, and a band mode at that reach joins the group (its term enters K)."""
+    from flexrobot.control.active_damping import REACH
+
+    z = [_sampled(50.0, 0.05), _sampled(100.0, 0.05), _sampled(105.0, 0.05)]
+    for scale, first, in_group in ((REACH, 0, True), (np.nextafter(REACH, 0.0), 1, False)):
+        u, v = np.zeros((3, 3)), np.zeros((6, 3))
+        u[0, 0], u[1, 0], u[2, 1] = scale, 1.0, scale  # mode 0 and mode 2 at `scale` of mode 1's reach
+        v[0, 0], v[0, 1], v[1, 2] = 1.0, 1.0, 1.0
+        loop = _diagonal_loop(z, u, v)
+        assert design_strain_damping(loop, gain=1.0)[1] == first
+        k, mode, _, _ = design_strain_damping(loop, mode=1, gain=1.0)
+        assert (k[1, 1] != 0.0) == in_group and k[0, 0] != 0.0
+
+
+def test_the_stability_limit_is_the_first_gain_with_an_eigenvalue_on_the_unit_circle():
+    """One mode z0 = x0 + i y0 moved along the real axis by the gain (U, V pick it: P(g K) = z0 - g): the
+    design's geometric sequence g_k = 1e-4 GAIN_RATIO^k (the unit gain is 1 here) reaches |z| = 1 exactly at
+    g_24; that gain is the stability limit (|z| = 1 is not stable) where the search stops, and the cap
+    margin * limit is inclusive:
+    a margin that makes it equal to the chosen gain keeps that gain."""
+    from flexrobot.control.active_damping import GAIN_RATIO
+
+    gains = [1e-4]
+    for _ in range(30):
+        gains.append(gains[-1] * GAIN_RATIO)
+    x0 = gains[24] - 0.95
+    x = x0 - gains[24]
+    y0 = np.sqrt(1.0 - x * x)
+    y0 = next(y for y in y0 + np.spacing(y0) * np.arange(-20, 21) if np.abs(np.array([complex(x, y)]))[0] == 1.0)
+    u, v = np.zeros((1, 3)), np.zeros((6, 1))
+    u[0, 0], v[0, 0] = 1.0, 1.0
+    loop = _diagonal_loop([complex(x0, y0)], u, v)
+    assert abs(complex(x0, y0)) < 1.0 and all(abs(complex(x0 - g, y0)) < 1.0 for g in gains[:24])
+    matrices = []
+    loop.matrix = lambda gain_matrix: matrices.append(gain_matrix) or SampledServoLoop.matrix(loop, gain_matrix)
+    k, mode, limit, g = design_strain_damping(loop, mode=0)
+    assert limit == gains[24]
+    assert len(matrices) == 1 + 25  # K = 0 for the modes, then g_0 .. g_24: the search stops at the limit
+    assert k[0, 0] < 0.0 and g in gains and g <= 0.5 * limit
+    margin = g / limit
+    margin = next(m for m in margin + np.spacing(margin) * np.arange(-20, 21) if m * limit == g)
+    assert design_strain_damping(loop, mode=0, margin=margin)[3] == g
+    assert design_strain_damping(loop, mode=0, margin=np.nextafter(margin, 0.0))[3] < g

@@ -306,7 +306,8 @@ def test_the_least_damped_target_is_strictly_below_max_target_hz():
 
 def test_a_mode_reached_at_exactly_reach_of_the_best_counts():
     """The reach |psi^H U| |V phi| of a mode at exactly REACH times the best: the lowest lightly damped such
-    mode is the "first" target, and a band mode at that reach joins the group (its term enters K)."""
+    mode is the "first" target, and a band mode at that reach joins the group (its term enters K, with the
+    target's weight: the terms are normalised before the sum; here they fall on K_00 and K_11)."""
     from flexrobot.control.active_damping import REACH
 
     z = [_sampled(50.0, 0.05), _sampled(100.0, 0.05), _sampled(105.0, 0.05)]
@@ -318,6 +319,8 @@ def test_a_mode_reached_at_exactly_reach_of_the_best_counts():
         assert design_strain_damping(loop, gain=1.0)[1] == first
         k, mode, _, _ = design_strain_damping(loop, mode=1, gain=1.0)
         assert (k[1, 1] != 0.0) == in_group and k[0, 0] != 0.0
+        if in_group:
+            assert abs(k[1, 1]) == pytest.approx(abs(k[0, 0]), rel=1e-12)
 
 
 def test_the_stability_limit_is_the_first_gain_with_an_eigenvalue_on_the_unit_circle():

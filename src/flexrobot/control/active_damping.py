@@ -18,11 +18,12 @@ a zero-order hold over the control period, the servo's PD on the encoders' filte
 the gauges' amplifier low-pass and the strain rate through the same rate filter (:class:`flexrobot.sensors.Sensors`).
 One control period maps the augmented state by P(K) = P_0 + U K V, so a mode z_k (right and left eigenvectors
 phi_k, psi_k; psi_k^H phi_k = 1) moves to first order by dz_k = (psi_k^H U) K (V phi_k) = b K c, and
-K_ij proportional to -Re(conj(z_k) b_i c_j) (summed over the target and the modes of its band) shrinks |z_k| at
-the fastest rate: the target's damping grows with the gain while the other modes see an indefinite perturbation
-(spill-over). The gain is the one with the best damping of the band on a geometric sequence, capped at half the
-first gain at which an eigenvalue of P reaches the unit circle (a gain margin of 2 in the sampled linear model):
-this eigenvalue check is the stability argument for the non-collocated loop, repeated at the other loads and
+K_ij proportional to -Re(conj(z_k) b_i c_j) shrinks |z_k| at the fastest rate. The direction of K is the sum of
+these over the target and the modes of its band, each normalised (the modes weigh equally, however far the
+feedback reaches each): the target's damping grows with the gain while the other modes see an indefinite
+perturbation (spill-over). The gain is the one with the best damping of the band on a geometric sequence,
+capped at half the first gain at which an eigenvalue of P reaches the unit circle (a gain margin of 2 in the
+sampled linear model): this eigenvalue check is the stability argument for the non-collocated loop, repeated at the other loads and
 points in docs/control.md (it is local: the linearisation about the static equilibrium).
 
 The continuous-time design (the PD closed in continuous time, no sampling or filters) gives the opposite sign on

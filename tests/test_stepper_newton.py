@@ -401,6 +401,11 @@ def test_structured_factors_solve_the_kkt_system_and_keep_only_unchanged_trailin
         rhs = rng.standard_normal(n + m)
         ok, x = _blocks_solve(stepper, mass, tk, tc, phi_q, rhs, k > 0)
         assert ok
+        # the Schur complement's work is done for the blocks a constraint row touches (non-zeros in the block)
+        b = stepper._bounds
+        touched = [[np.any(phi_q[r, b[1 + j]:b[2 + j]] != 0.0) for j in range(b[0])] for r in range(m)]
+        np.testing.assert_array_equal(stepper._touch, touched)
+        assert not stepper._touch.all()  # the drive rows touch their chain's block only
         want = np.linalg.solve(_dense(stepper, mass, tk, tc, phi_q), rhs)
         np.testing.assert_allclose(x, want, rtol=0, atol=1e-9 * np.abs(want).max())
     # an elastic entry changed (a stiffer link): the trailing factors must be recomputed

@@ -38,7 +38,7 @@ from .errors import SimulationError
 from .integrators import (_FAST, _SYMMETRY_TOL, GeneralizedAlphaParameters, IntegratorState, _cholesky_block,
                           _backward_block, _forward_block, _lu_factor, _lu_solve, _rcholesky_block,
                           _uinv_block)
-from .system import _P_GS, _evaluate_kernel, axial_forces_kernel, axial_forces_moved, tangent_stiffness_damping_kernel
+from .system import _evaluate_kernel, axial_forces_kernel, axial_forces_moved, tangent_stiffness_damping_kernel
 
 #: an iteration on reused factors that shrinks the correction by less than this triggers a refactorisation
 RATE_MAX = 0.25
@@ -259,10 +259,10 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
     block matrix in hprev]; last = [max |dq|, max |d lambda|, max |Phi|] of the last iteration, then the last step's contractions
     of q and lambda (carried to the next call); every > 0:
     log q and lam after every ``every``-th step into log_q, log_lam at row counters[3]; counters =
-    [iterations, factorisations, steps done, log rows]. With geometric stiffening (``par[_P_GS] > 0``)
-    ``axial`` (3 x elements) holds the elements' axial forces (N) where the matrix was last factorised; a
-    step whose predictor has moved one by more than ``refresh_tol`` (N) refactorises (``axial_now``:
-    scratch). The state is updated after each converged step only.
+    [iterations, factorisations, steps done, log rows]. ``axial`` (3 x elements) holds the elements' axial
+    forces (N) where the matrix was last factorised; a step whose predictor has moved one by more than
+    ``refresh_tol`` (N) refactorises (``axial_now``: scratch). Without geometric stiffening the links have no
+    such elements (3 x 0): nothing to compute or compare. The state is updated after each converged step only.
     """
     geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par = kd
     h, alpha_m, alpha_f, gamma, beta, beta_p, gamma_p = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
@@ -270,7 +270,6 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
     n, m = q.shape[0], lam.shape[0]
     n_closure = m - drive_index.shape[0] if drive.shape[0] > 0 else m
     n_chain = kc_ptr.shape[0] + 2
-    stiffening = par[_P_GS] > 0.0
     a1 = np.empty(n)
     theta_last, theta_l_last = last[3], last[4]
     for k in range(n_steps):
@@ -283,7 +282,7 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
             q1[i] = q[i] + h * v[i] + h * h * (0.5 - beta) * a[i] + h * h * beta * a1[i]
         for i in range(m):
             lam1[i] = lam[i]
-        if stiffening and flags[0] == 1:  # the geometric stiffness of the factors still close to K_g(q1)?
+        if flags[0] == 1:  # the geometric stiffness of the factors still close to K_g(q1)?
             axial_forces_kernel(evecs, par, q1, n_chain, axial_now)
             if axial_forces_moved(axial_now, axial, refresh_tol):
                 flags[0] = 0
@@ -300,8 +299,7 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
                     phi[n_closure + i] = q1[drive_index[i]] - drive[k_first + k + 1, i]
             if flags[0] == 0:
                 tangent_stiffness_damping_kernel(kc_ptr, kc_col, kc_val, evecs, par, q1, v1, tk, tc)
-                if stiffening:
-                    axial_forces_kernel(evecs, par, q1, n_chain, axial)
+                axial_forces_kernel(evecs, par, q1, n_chain, axial)
                 counters[1] += 1
                 ok = _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, flags[2] == 1,
                                     touch, wt, sf, u_ptr, u_col)

@@ -218,21 +218,20 @@ def _correct(mass, force, phi, phi_q, bounds, heads, ee_ptr, ee_col, dense, hf, 
         _lu_solve(lu, piv, sol)
     else:
         _solve_blocks(hf, u_ptr, u_col, bounds, touch, wt, sf, sol)
-    dq_max, dl_max = 0.0, 0.0
     finite = True
+    for i in range(n + m):
+        if not np.isfinite(sol[i]):
+            finite = False
+    dq_max, dl_max = 0.0, 0.0
     for i in range(n):
         d = sol[i]
         q[i] += d
         v[i] += gamma_p * d
         acc[i] += beta_p * d
-        if not np.isfinite(d):
-            finite = False
         dq_max = max(dq_max, abs(d))
     for k in range(m):
         d = beta_p * sol[n + k]
         lam[k] += d
-        if not np.isfinite(d):
-            finite = False
         dl_max = max(dl_max, abs(d))
     out[0], out[1], out[2] = dq_max, dl_max, phi_err
     return finite
@@ -268,7 +267,6 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
     h, alpha_m, alpha_f, gamma, beta, beta_p, gamma_p = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
     c_c, c_k = gamma_p / beta_p, 1.0 / beta_p
     n, m = q.shape[0], lam.shape[0]
-    n_closure = m - drive_index.shape[0] if drive.shape[0] > 0 else m
     n_chain = kc_ptr.shape[0] + 2
     a1 = np.empty(n)
     theta_last, theta_l_last = last[3], last[4]
@@ -294,9 +292,9 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
         for it in range(max_iter):
             _evaluate_kernel(geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
                              q1, v1, tau, True, True, mass, force, phi, phi_q, scalars)
-            if drive.shape[0] > 0:
+            if drive.shape[0] > 0:  # the prescribed drives' rows, after the closure's
                 for i in range(drive_index.shape[0]):
-                    phi[n_closure + i] = q1[drive_index[i]] - drive[k_first + k + 1, i]
+                    phi[m - drive_index.shape[0] + i] = q1[drive_index[i]] - drive[k_first + k + 1, i]
             if flags[0] == 0:
                 tangent_stiffness_damping_kernel(kc_ptr, kc_col, kc_val, evecs, par, q1, v1, tk, tc)
                 axial_forces_kernel(evecs, par, q1, n_chain, axial)

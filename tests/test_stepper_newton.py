@@ -445,6 +445,26 @@ def test_unchanged_elastic_factors_are_taken_from_storage(prescribed):
     np.testing.assert_allclose(x, want, rtol=0, atol=1e-9 * np.abs(want).max())
 
 
+def test_the_step_loop_keeps_the_stored_elastic_factors():
+    """In the step loop too, a factorisation takes the elastic rows' factor from storage when their H block has
+    not changed (always, without geometric stiffening): a mark put on the stored factor (a relative 2^-40,
+    harmless to Newton) between two calls is still there after the second call's factorisation."""
+    run = PrescribedDriveRun(_small(stiffening=False), smooth_circle(), 0.03)
+    stepper = Stepper(run.model, H, drive_angles=run.drive.table[:, 0, :])
+    state = stepper.state_arrays(run.initial_state())
+    stepper.advance(state, 1)
+    e = run.model.elastic_slices()[1]
+    block = (slice(e.start, e.stop), slice(e.start, e.stop))
+    marked = (1.0 + 2.0 ** -40) * np.triu(stepper._hf[block])
+    assert np.any(marked != np.triu(stepper._hf[block]))
+    stepper._hf[block] = marked + np.tril(stepper._hf[block], -1)
+    stepper._flags[0] = 0  # refactorise at the next step
+    before = stepper.factorizations
+    stepper.advance(state, 1)
+    assert stepper.factorizations == before + 1
+    np.testing.assert_array_equal(np.triu(stepper._hf[block]), marked)
+
+
 def test_non_symmetric_matrix_falls_back_to_the_dense_lu(prescribed):
     """A skew damping (a gyroscopic-like C_t) makes H non-symmetric: the structured factorisation refuses it
     and the dense LU (with row exchanges) solves the KKT system; a zero matrix and redundant constraint rows

@@ -38,7 +38,7 @@ from .errors import SimulationError
 from .integrators import (_FAST, _SYMMETRY_TOL, GeneralizedAlphaParameters, IntegratorState, _cholesky_block,
                           _backward_block, _forward_block, _lu_factor, _lu_solve, _rcholesky_block,
                           _uinv_block)
-from .system import _P_GS, _evaluate_kernel, axial_forces_kernel, axial_forces_moved, tangent_stiffness_damping_kernel
+from .system import _evaluate_kernel, axial_forces_kernel, axial_forces_moved, tangent_stiffness_damping_kernel
 
 #: an iteration on reused factors that shrinks the correction by less than this triggers a refactorisation
 RATE_MAX = 0.25
@@ -70,8 +70,6 @@ def _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, have_pr
                 h = mass[i, j] + c_c * tc[i, j] + c_k * tk[i, j]
                 hw[i, j] = h
                 big = max(big, abs(h))
-    if not big > 0.0:
-        return False
     for b in range(nb):
         s, e = bounds[1 + b], bounds[2 + b]
         for i in range(s, e):
@@ -127,7 +125,7 @@ def _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, have_pr
                         acc += wt[k, j] * wt[l, j]
             sf[k, l] = acc
             sf[l, k] = acc
-    return m == 0 or _cholesky_block(sf, 0, m)
+    return _cholesky_block(sf, 0, m)
 
 
 @njit(cache=True, fastmath=_FAST)
@@ -140,22 +138,21 @@ def _solve_blocks(hf, u_ptr, u_col, bounds, touch, wt, sf, x):
         for z in range(u_ptr[i], u_ptr[i + 1]):
             acc -= hf[i, u_col[z]] * x[u_col[z]]
         x[i] = acc / hf[i, i]
-    if m > 0:
-        for k in range(m):
-            acc = -x[n + k]
-            for b in range(nb):
-                if touch[k, b]:
-                    for j in range(bounds[1 + b], bounds[2 + b]):
-                        acc += wt[k, j] * x[j]
-            x[n + k] = acc
-        _forward_block(sf, 0, m, x[n:])
-        _backward_block(sf, 0, m, x[n:])
-        for k in range(m):
-            yk = x[n + k]
-            for b in range(nb):
-                if touch[k, b]:
-                    for j in range(bounds[1 + b], bounds[2 + b]):
-                        x[j] -= wt[k, j] * yk
+    for k in range(m):  # the Schur complement's solve (nothing to do without constraints)
+        acc = -x[n + k]
+        for b in range(nb):
+            if touch[k, b]:
+                for j in range(bounds[1 + b], bounds[2 + b]):
+                    acc += wt[k, j] * x[j]
+        x[n + k] = acc
+    _forward_block(sf, 0, m, x[n:])
+    _backward_block(sf, 0, m, x[n:])
+    for k in range(m):
+        yk = x[n + k]
+        for b in range(nb):
+            if touch[k, b]:
+                for j in range(bounds[1 + b], bounds[2 + b]):
+                    x[j] -= wt[k, j] * yk
     for i in range(n):  # U^-T
         xi = x[i] / hf[i, i]
         x[i] = xi
@@ -221,21 +218,20 @@ def _correct(mass, force, phi, phi_q, bounds, heads, ee_ptr, ee_col, dense, hf, 
         _lu_solve(lu, piv, sol)
     else:
         _solve_blocks(hf, u_ptr, u_col, bounds, touch, wt, sf, sol)
-    dq_max, dl_max = 0.0, 0.0
     finite = True
+    for i in range(n + m):
+        if not np.isfinite(sol[i]):
+            finite = False
+    dq_max, dl_max = 0.0, 0.0
     for i in range(n):
         d = sol[i]
         q[i] += d
         v[i] += gamma_p * d
         acc[i] += beta_p * d
-        if not np.isfinite(d):
-            finite = False
         dq_max = max(dq_max, abs(d))
     for k in range(m):
         d = beta_p * sol[n + k]
         lam[k] += d
-        if not np.isfinite(d):
-            finite = False
         dl_max = max(dl_max, abs(d))
     out[0], out[1], out[2] = dq_max, dl_max, phi_err
     return finite
@@ -262,18 +258,16 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
     block matrix in hprev]; last = [max |dq|, max |d lambda|, max |Phi|] of the last iteration, then the last step's contractions
     of q and lambda (carried to the next call); every > 0:
     log q and lam after every ``every``-th step into log_q, log_lam at row counters[3]; counters =
-    [iterations, factorisations, steps done, log rows]. With geometric stiffening (``par[_P_GS] > 0``)
-    ``axial`` (3 x elements) holds the elements' axial forces (N) where the matrix was last factorised; a
-    step whose predictor has moved one by more than ``refresh_tol`` (N) refactorises (``axial_now``:
-    scratch). The state is updated after each converged step only.
+    [iterations, factorisations, steps done, log rows]. ``axial`` (3 x elements) holds the elements' axial
+    forces (N) where the matrix was last factorised; a step whose predictor has moved one by more than
+    ``refresh_tol`` (N) refactorises (``axial_now``: scratch). Without geometric stiffening the links have no
+    such elements (3 x 0): nothing to compute or compare. The state is updated after each converged step only.
     """
     geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par = kd
     h, alpha_m, alpha_f, gamma, beta, beta_p, gamma_p = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
     c_c, c_k = gamma_p / beta_p, 1.0 / beta_p
     n, m = q.shape[0], lam.shape[0]
-    n_closure = m - drive_index.shape[0] if drive.shape[0] > 0 else m
     n_chain = kc_ptr.shape[0] + 2
-    stiffening = par[_P_GS] > 0.0
     a1 = np.empty(n)
     theta_last, theta_l_last = last[3], last[4]
     for k in range(n_steps):
@@ -286,7 +280,7 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
             q1[i] = q[i] + h * v[i] + h * h * (0.5 - beta) * a[i] + h * h * beta * a1[i]
         for i in range(m):
             lam1[i] = lam[i]
-        if stiffening and flags[0] == 1:  # the geometric stiffness of the factors still close to K_g(q1)?
+        if flags[0] == 1:  # the geometric stiffness of the factors still close to K_g(q1)?
             axial_forces_kernel(evecs, par, q1, n_chain, axial_now)
             if axial_forces_moved(axial_now, axial, refresh_tol):
                 flags[0] = 0
@@ -298,13 +292,12 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
         for it in range(max_iter):
             _evaluate_kernel(geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
                              q1, v1, tau, True, True, mass, force, phi, phi_q, scalars)
-            if drive.shape[0] > 0:
+            if drive.shape[0] > 0:  # the prescribed drives' rows, after the closure's
                 for i in range(drive_index.shape[0]):
-                    phi[n_closure + i] = q1[drive_index[i]] - drive[k_first + k + 1, i]
+                    phi[m - drive_index.shape[0] + i] = q1[drive_index[i]] - drive[k_first + k + 1, i]
             if flags[0] == 0:
                 tangent_stiffness_damping_kernel(kc_ptr, kc_col, kc_val, evecs, par, q1, v1, tk, tc)
-                if stiffening:
-                    axial_forces_kernel(evecs, par, q1, n_chain, axial)
+                axial_forces_kernel(evecs, par, q1, n_chain, axial)
                 counters[1] += 1
                 ok = _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, flags[2] == 1,
                                     touch, wt, sf, u_ptr, u_col)
@@ -325,7 +318,7 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
             if it > 0:
                 theta = dq / dq_prev if dq_prev > 0.0 else 0.0
                 theta_l = dl / dl_prev if dl_prev > 0.0 else 0.0
-            if theta < 1.0 and theta_l < 1.0:  # errors left after this correction (Hairer & Wanner)
+            if max(theta, theta_l) < 1.0:  # errors left after this correction (Hairer & Wanner)
                 if (theta / (1.0 - theta) * dq <= tol * max(1.0, _max_abs(q1))
                         and theta_l / (1.0 - theta_l) * dl <= LAMBDA_TOL * tol * max(1.0, _max_abs(lam1))
                         and last[2] <= 10.0 * tol):

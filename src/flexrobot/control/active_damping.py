@@ -18,11 +18,12 @@ a zero-order hold over the control period, the servo's PD on the encoders' filte
 the gauges' amplifier low-pass and the strain rate through the same rate filter (:class:`flexrobot.sensors.Sensors`).
 One control period maps the augmented state by P(K) = P_0 + U K V, so a mode z_k (right and left eigenvectors
 phi_k, psi_k; psi_k^H phi_k = 1) moves to first order by dz_k = (psi_k^H U) K (V phi_k) = b K c, and
-K_ij proportional to -Re(conj(z_k) b_i c_j) (summed over the target and the modes of its band) shrinks |z_k| at
-the fastest rate: the target's damping grows with the gain while the other modes see an indefinite perturbation
-(spill-over). The gain is the one with the best damping of the band on a geometric sequence, capped at half the
-first gain at which an eigenvalue of P leaves the unit circle (a gain margin of 2 in the sampled linear model):
-this eigenvalue check is the stability argument for the non-collocated loop, repeated at the other loads and
+K_ij proportional to -Re(conj(z_k) b_i c_j) shrinks |z_k| at the fastest rate. The direction of K is the sum of
+these over the target and the modes of its band, each normalised (the modes weigh equally, however far the
+feedback reaches each): the target's damping grows with the gain while the other modes see an indefinite
+perturbation (spill-over). The gain is the one with the best damping of the band on a geometric sequence,
+capped at half the first gain at which an eigenvalue of P reaches the unit circle (a gain margin of 2 in the
+sampled linear model): this eigenvalue check is the stability argument for the non-collocated loop, repeated at the other loads and
 points in docs/control.md (it is local: the linearisation about the static equilibrium).
 
 The continuous-time design (the PD closed in continuous time, no sampling or filters) gives the opposite sign on
@@ -487,23 +488,23 @@ def design_strain_damping(loop: SampledServoLoop, mode="first", gain: float | No
     zero = np.zeros((3, 6))
     z, s, right, left = loop.modes(zero)
     zeta = -s.real / np.abs(s)
+    # each mode's modal gain |psi^H U| |V phi|: how far the feedback reaches it
+    reach = np.array([np.linalg.norm(left[k] @ loop.input_map) * np.linalg.norm(loop.output_rows @ right[:, k])
+                      for k in range(len(s))])
     if mode is None:
         mode = int(np.argmin(np.where(np.abs(s) < 2 * np.pi * MAX_TARGET_HZ, zeta, np.inf)))
     elif mode == "first":
-        gains = np.array([np.linalg.norm(left[k] @ loop.input_map) * np.linalg.norm(loop.output_rows @ right[:, k])
-                          for k in range(len(s))])
         lightly = zeta < LIGHT_DAMPING  # the reach is measured among these (a servo with a rate filter has
         # well-damped filter modes near the links' pair that the feedback reaches far better: 61-67 Hz, zeta ~1)
-        light = np.nonzero(lightly & (gains >= REACH * gains[lightly].max(initial=0.0)))[0]
+        light = np.nonzero(lightly & (reach >= REACH * reach[lightly].max(initial=0.0)))[0]
         if not len(light):
             raise FlexrobotError(f"strain damping: no oscillatory mode damped less than {LIGHT_DAMPING}")
         mode = int(light[0])
     f_target = abs(s[mode])
     band = np.nonzero((np.abs(np.abs(s) - f_target) < BAND * f_target) & ((zeta < LIGHT_DAMPING) | (np.arange(len(s)) == mode)))[0]
-    reach = {k: np.linalg.norm(left[k] @ loop.input_map) * np.linalg.norm(loop.output_rows @ right[:, k]) for k in band}
     # the band's lightly damped modes the feedback reaches (the others, e.g. the 78 Hz mode the drives barely move,
     # or the well-damped modes of the rate split's filter, are left out of the direction and of the damping measure)
-    group = [k for k in band if reach[k] >= REACH * max(reach.values())]
+    group = [k for k in band if reach[k] >= REACH * reach[band].max()]
     direction = np.zeros((3, 6))
     for k in group:
         b = left[k] @ loop.input_map  # psi^H U (3,)
@@ -514,8 +515,8 @@ def design_strain_damping(loop: SampledServoLoop, mode="first", gain: float | No
     limit = np.inf
     if gain is None:
         # a geometric sequence from a gain that moves the target by ~1e-4 of |z| to first order, following the
-        # group's eigenvalues from gain to gain (nearest neighbour), until P(K) has an eigenvalue outside the unit
-        # circle; keep the gain with the best least damping of the group below half that limit
+        # group's eigenvalues from gain to gain (nearest neighbour), until P(K) has an eigenvalue on or outside
+        # the unit circle; keep the gain with the best least damping of the group below half that limit
         b = left[mode] @ loop.input_map
         unit = 1.0 / max(abs(b @ direction @ (loop.output_rows @ right[:, mode])), 1e-300)
         tracked, g, candidates = [z[k] for k in group], 1e-4 * unit, []
@@ -527,9 +528,9 @@ def design_strain_damping(loop: SampledServoLoop, mode="first", gain: float | No
             tracked = follow(tracked, eig)
             candidates.append((min(damping_ratio(zk, loop.period_s) for zk in tracked), g))
             g *= GAIN_RATIO
-        start = min(damping_ratio(z[k], loop.period_s) for k in group)
-        best = max([c for c in candidates if c[1] <= margin * limit], default=(start, 0.0))
-        gain = best[1] if best[0] > start else 0.0
+        # the loop without the feedback (g = 0) unless a candidate below the cap damps the group better
+        start = (min(damping_ratio(z[k], loop.period_s) for k in group), 0.0)
+        gain = max([start] + [c for c in candidates if c[1] <= margin * limit])[1]
     return gain * direction, mode, limit, gain
 
 

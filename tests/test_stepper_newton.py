@@ -346,8 +346,8 @@ def test_unchanged_elastic_factors_are_taken_from_storage(prescribed):
 
 def test_non_symmetric_matrix_falls_back_to_the_dense_lu(prescribed):
     """A skew damping (a gyroscopic-like C_t) makes H non-symmetric: the structured factorisation refuses it
-    and the dense LU (with row exchanges) solves the KKT system; a zero matrix and redundant constraint rows
-    are singular."""
+    and the dense LU (with row exchanges) solves the KKT system; a zero matrix and a constraint row on no
+    coordinate are singular."""
     run, s0 = prescribed
     model = run.model
     stepper = Stepper(model, H, drive_angles=run.drive.table[:, 0, :])
@@ -373,10 +373,10 @@ def test_non_symmetric_matrix_falls_back_to_the_dense_lu(prescribed):
     ok, _ = _blocks_solve(stepper, zero, zero, zero, phi_q, rhs, False)
     assert not ok
     assert not _factor_dense(zero, zero, zero, 1.0, 1.0, phi_q, stepper._bounds, stepper._lu, stepper._piv)
-    twice = phi_q.copy()
-    twice[-1] = twice[-2]  # two drive rows on the same coordinate: S = Phi_q H^-1 Phi_q^T singular
-    twice[-1, model.drive_indices[2]] = 0.0
-    twice[-1, model.drive_indices[1]] = 1.0
-    ok, _ = _blocks_solve(stepper, mass, tk, tc, twice, rhs, False)
+    # a constraint row on no coordinate: S = Phi_q H^-1 Phi_q^T and the KKT matrix exactly singular (two equal
+    # rows leave a last pivot s - sqrt(s)^2, zero only to rounding, of either sign: not a test of the code)
+    idle = phi_q.copy()
+    idle[-1] = 0.0
+    ok, _ = _blocks_solve(stepper, mass, tk, tc, idle, rhs, False)
     assert not ok
-    assert not _factor_dense(mass, tk, tc, 1.0, 1.0, twice, stepper._bounds, stepper._lu, stepper._piv)
+    assert not _factor_dense(mass, tk, tc, 1.0, 1.0, idle, stepper._bounds, stepper._lu, stepper._piv)

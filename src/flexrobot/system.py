@@ -19,15 +19,17 @@ a4 . a5 = 0 (1 equation); with multipliers lambda the equations of motion are (p
     M(q) q_ddot + Phi_q^T lambda = F(q, q_dot, t) + B tau.
 
 Evaluation (docs/performance.md). All of M, F, Phi and Phi_q come from one compiled kernel
-(:func:`_evaluate_kernel`) that computes each chain's frames once and loops over the mass points. A point
-of the driven link, r = r_D + A (x_bar + N_p eta), has the Jacobian [t x (r - A_i), t x (r - C_i),
+(:func:`_evaluate_kernel`) that computes each chain's frames once and loops over the rods' mass points. A
+point of the driven link, r = r_D + A (x_bar + N_p eta), has the Jacobian [t x (r - A_i), t x (r - C_i),
 e2 x rho, A N_p], so the chain's mass matrix splits into
 
 * the elastic-elastic block  sum m_p N_p^T N_p + sum J_p N_t,p^T N_t,p, constant (A is orthonormal): the
   link's mass matrix in its own coordinates, precomputed once;
 * the rigid-rigid (3 x 3) and rigid-elastic (3 x n_e) blocks, sum m_p (A^T j_k)^T N_p, which depend on q:
-  they are accumulated over the non-zeros of N_p only (a Gauss point of element e touches that element's
-  DOFs; the Craig-Bampton modes are dense but few).
+  they and the link's part of F are polynomials in eta and eta_dot whose coefficients are the link's
+  inertia shape integrals (Shabana, sec. 5.4), precomputed once (:func:`_driven_link_inertia`): the
+  evaluation does not loop over the link's Gauss points (the second integrals S_dc are stored on their
+  non-zeros: an element's DOFs couple with its own; the Craig-Bampton modes are dense but few).
 
 :meth:`RobotModel.evaluate` fills a :class:`RobotData` workspace (the model itself is immutable; the
 workspace holds the preallocated buffers, as in Pinocchio's Model/Data split); the methods
@@ -61,9 +63,12 @@ CLOSURE_PER_CHAIN = 4
 # layout of the kernel's scalar parameter vector
 _P_L1, _P_L2, _P_L3, _P_MP, _P_JT, _P_IT, _P_VD, _P_CD, _P_CS, _P_VP, _P_G, _P_IP = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 13
 _P_GS = 22  # 4 scalars of the geometric stiffening (EA, L_e, elements, slope rows per element); EA = 0: off
-_N_PAR = 26
+_P_LM = 26  # the driven link's m, s_x, s_xx (its inertia shape integrals' scalars)
+_N_PAR = 29
+#: first row of ``evecs`` holding the driven link's inertia shape integrals S_c, S_xc (:func:`_driven_link_inertia`)
+_SHAPE_ROW = 7
 #: first row of ``evecs`` holding the geometric stiffening's strain rows (fem/geometric.py)
-_GS_ROW = 7
+_GS_ROW = 13
 
 
 @njit(cache=True)
@@ -79,8 +84,173 @@ def _dot3(a, b):
 
 
 @njit(cache=True)
-def _evaluate_kernel(geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par, q, v, tau,
-                     do_dynamics, do_constraints, mass, force, phi, phi_q, scalars):
+def _body(frame, x, out):
+    """out = A^T x: the components of x (3,) in the frame A (its columns ``frame``)."""
+    for b in range(3):
+        out[b] = frame[0, b] * x[0] + frame[1, b] * x[1] + frame[2, b] * x[2]
+
+
+@njit(cache=True)
+def _gram(m, s1, s2, a, c, b, d):
+    """sum_p m_p (a x (c + u_p)) . (b x (d + u_p)) from m = sum m_p, s1 = sum m_p u_p, s2 = sum m_p u_p u_p^T;
+    with (a x x) . (b x y) = (a . b)(x . y) - (a . y)(b . x) it is
+
+        (a . b)(m c . d + c . s1 + d . s1 + tr s2) - [m (a . d)(b . c) + (a . d)(b . s1) + (a . s1)(b . c) + a^T s2 b].
+    """
+    ab, ad, bc = _dot3(a, b), _dot3(a, d), _dot3(b, c)
+    as2b = 0.0
+    for i in range(3):
+        as2b += a[i] * (s2[i, 0] * b[0] + s2[i, 1] * b[1] + s2[i, 2] * b[2])
+    return (ab * (m * _dot3(c, d) + _dot3(c, s1) + _dot3(d, s1) + s2[0, 0] + s2[1, 1] + s2[2, 2])
+            - (m * ad * bc + ad * _dot3(b, s1) + _dot3(a, s1) * bc + as2b))
+
+
+@njit(cache=True)
+def _driven_link_inertia(s_first, pair_ptr, pair_col, pair_val, par, frame, t, e2, base, cpt, dpt, omega, avp, a_d, grav,
+                         eta, etad, mrr, fr, m_re, f_e, uv, lvec, lmat):
+    """Add the driven link's sums over its mass points to a chain's M and F, from the link's inertia shape
+    integrals, and return sum m_p r_p . g (J; its gravitational potential is minus that).
+
+    The points r_p = D + A u_p, u_p = x_bar_p + N_p eta (A = ``frame``, D = ``dpt``), have, in the frame A, the
+    rigid Jacobian columns j_k = a_k x (c_k + u_p) (a_0 = a_1 = A^T t, a_2 = A^T e2; c_0 = A^T (D - A_i),
+    c_1 = A^T (D - C_i), c_2 = 0), the elastic columns N_p, and the velocity-product acceleration
+    v_p = a_D + alpha x u_p + omega x (omega x u_p) + 2 omega x N_p eta_dot (in A; alpha = ``avp``: the
+    velocity-product part of the frame's angular acceleration). The sums M = sum m_p J_p^T J_p and
+    F = sum m_p J_p^T (g - v_p) (module docstring; Shabana, "Dynamics of Multibody Systems", 4th ed.,
+    sec. 5.4-5.5) are polynomials in eta, eta_dot with the link's inertia shape integrals as coefficients
+    (:meth:`~flexrobot.bodies.flexible_link.FlexibleLinkModel.inertia_shape_integrals`: ``s_first`` (6, n) =
+    S_c, S_xc; S_dc[j, k] as a sparse matrix with rows (3 d + c) n + k and columns j, compressed rows
+    ``pair_ptr``, ``pair_col``, ``pair_val``; ``par[_P_LM:_P_LM + 3]`` = m, s_x, s_xx):
+
+        s1 = sum m_p u_p = (s_x, 0, 0) + S eta,       U[d, c, :] = sum m_p u_p[d] N_p[c, :] = delta_d0 S_xc + eta^T S_dc,
+        s2[d, c] = sum m_p u_p[d] u_p[c] = delta_c0 (delta_d0 s_xx + S_xd eta) + U[d, c, :] . eta,
+        V[d, c, :] = sum m_p (N_p eta_dot)[d] N_p[c, :] = eta_dot^T S_dc,     W[d, c] = U[d, c, :] . eta_dot,
+
+    and with g0 = A^T (g - a_D), L x = -alpha x x - omega x (omega x x) (the part of g - v_p linear in u_p):
+
+        M_kl   += (a_k, c_k, a_l, c_l) of :func:`_gram`,
+        M_k,e  += a_k . (c_k x S[:, e] + P[:, e]),                   P[i, e] = eps_ijl U[j, l, e],
+        F_k    += a_k . (c_k x G + T),   G = sum m_p (g - v_p) = m g0 + L s1 - 2 omega x S eta_dot,
+                  T = sum m_p u_p x (g - v_p) = s1 x g0 + eps_ijk (L s2)[k, j] - 2 (omega tr W - W^T omega),
+        F_e    += g0 . S[:, e] + L[c, d] U[d, c, e] - 2 omega . Q[:, e],   Q[i, e] = eps_ijl V[j, l, e],
+
+    the same sums as point by point, in another order (equal to rounding; ``tests/test_system_invariants.py``),
+    at a cost independent of the number of points. ``mrr`` (3 x 3), ``fr`` (3,): the chain's rigid block and
+    rows, added to (``mrr`` symmetric on exit); ``m_re`` (3 x n), ``f_e`` (n,): its rigid-elastic rows of M
+    and elastic rows of F, added to; ``uv`` (2, 3, 3, n), ``lvec`` (14, 3), ``lmat`` (3, 3, 3): scratch.
+    """
+    ne = eta.shape[0]
+    m, sx, sxx = par[_P_LM], par[_P_LM + 1], par[_P_LM + 2]
+    tb, cb, cc, e2b, zero, omb, avb = lvec[0], lvec[1], lvec[2], lvec[3], lvec[4], lvec[5], lvec[6]
+    g0, gb, s1, s1d, gsum, tsum, tmp = lvec[7], lvec[8], lvec[9], lvec[10], lvec[11], lvec[12], lvec[13]
+    s2, w2, lin = lmat[0], lmat[1], lmat[2]
+    u, vd = uv[0], uv[1]
+    _body(frame, t, tb)
+    _body(frame, e2, e2b)
+    _body(frame, omega, omb)
+    _body(frame, avp, avb)
+    _body(frame, grav, gb)
+    for a in range(3):
+        zero[a] = 0.0
+        tmp[a] = dpt[a] - base[a]
+    _body(frame, tmp, cb)
+    for a in range(3):
+        tmp[a] = dpt[a] - cpt[a]
+    _body(frame, tmp, cc)
+    for a in range(3):
+        tmp[a] = grav[a] - a_d[a]
+    _body(frame, tmp, g0)
+    # the deformed link's first and second moments
+    for d in range(3):
+        s1[d] = sx if d == 0 else 0.0
+        s1d[d] = 0.0
+        for k in range(ne):
+            s1[d] += s_first[d, k] * eta[k]
+            s1d[d] += s_first[d, k] * etad[k]
+        for c in range(3):
+            for k in range(ne):
+                row = (3 * d + c) * ne + k
+                acc = s_first[3 + c, k] if d == 0 else 0.0
+                accd = 0.0
+                for z in range(pair_ptr[row], pair_ptr[row + 1]):
+                    acc += pair_val[z] * eta[pair_col[z]]
+                    accd += pair_val[z] * etad[pair_col[z]]
+                u[d, c, k] = acc
+                vd[d, c, k] = accd
+    for d in range(3):
+        y = sxx if d == 0 else 0.0
+        for k in range(ne):
+            y += s_first[3 + d, k] * eta[k]
+        for c in range(3):
+            acc = y if c == 0 else 0.0
+            accd = 0.0
+            for k in range(ne):
+                acc += u[d, c, k] * eta[k]
+                accd += u[d, c, k] * etad[k]
+            s2[d, c] = acc
+            w2[d, c] = accd
+    # rigid-rigid block: upper triangle, then its mirror
+    mrr[0, 0] += _gram(m, s1, s2, tb, cb, tb, cb)
+    mrr[0, 1] += _gram(m, s1, s2, tb, cb, tb, cc)
+    mrr[0, 2] += _gram(m, s1, s2, tb, cb, e2b, zero)
+    mrr[1, 1] += _gram(m, s1, s2, tb, cc, tb, cc)
+    mrr[1, 2] += _gram(m, s1, s2, tb, cc, e2b, zero)
+    mrr[2, 2] += _gram(m, s1, s2, e2b, zero, e2b, zero)
+    for a in range(3):
+        for b in range(a):
+            mrr[a, b] = mrr[b, a]
+    # L = -skew(alpha) - omega omega^T + |omega|^2 I
+    om2 = _dot3(omb, omb)
+    for i in range(3):
+        for j in range(3):
+            lin[i, j] = -omb[i] * omb[j] + (om2 if i == j else 0.0)
+    lin[0, 1] += avb[2]
+    lin[1, 0] -= avb[2]
+    lin[0, 2] -= avb[1]
+    lin[2, 0] += avb[1]
+    lin[1, 2] += avb[0]
+    lin[2, 1] -= avb[0]
+    # G and T, the rigid rows' forces
+    _cross_into(omb, s1d, tmp)
+    for i in range(3):
+        gsum[i] = m * g0[i] + lin[i, 0] * s1[0] + lin[i, 1] * s1[1] + lin[i, 2] * s1[2] - 2.0 * tmp[i]
+    _cross_into(s1, g0, tsum)
+    trw = w2[0, 0] + w2[1, 1] + w2[2, 2]
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        ls_kj = lin[k, 0] * s2[0, j] + lin[k, 1] * s2[1, j] + lin[k, 2] * s2[2, j]
+        ls_jk = lin[j, 0] * s2[0, k] + lin[j, 1] * s2[1, k] + lin[j, 2] * s2[2, k]
+        tsum[i] += ls_kj - ls_jk - 2.0 * (omb[i] * trw - (w2[0, i] * omb[0] + w2[1, i] * omb[1] + w2[2, i] * omb[2]))
+    _cross_into(cb, gsum, tmp)
+    fr[0] += tb[0] * (tmp[0] + tsum[0]) + tb[1] * (tmp[1] + tsum[1]) + tb[2] * (tmp[2] + tsum[2])
+    _cross_into(cc, gsum, tmp)
+    fr[1] += tb[0] * (tmp[0] + tsum[0]) + tb[1] * (tmp[1] + tsum[1]) + tb[2] * (tmp[2] + tsum[2])
+    fr[2] += _dot3(e2b, tsum)
+    # rigid-elastic rows of M and elastic rows of F; (c x S[:, e]) . a = S[:, e] . (a x c)
+    tcb, tcc = s1d, tmp  # free now: t x c_0, t x c_1
+    _cross_into(tb, cb, tcb)
+    _cross_into(tb, cc, tcc)
+    for e in range(ne):
+        p0 = u[1, 2, e] - u[2, 1, e]  # P[:, e]
+        p1 = u[2, 0, e] - u[0, 2, e]
+        p2 = u[0, 1, e] - u[1, 0, e]
+        sc0, sc1, sc2 = s_first[0, e], s_first[1, e], s_first[2, e]
+        pt = tb[0] * p0 + tb[1] * p1 + tb[2] * p2
+        m_re[0, e] += tcb[0] * sc0 + tcb[1] * sc1 + tcb[2] * sc2 + pt
+        m_re[1, e] += tcc[0] * sc0 + tcc[1] * sc1 + tcc[2] * sc2 + pt
+        m_re[2, e] += e2b[0] * p0 + e2b[1] * p1 + e2b[2] * p2
+        fl = g0[0] * sc0 + g0[1] * sc1 + g0[2] * sc2
+        for c in range(3):
+            fl += lin[c, 0] * u[0, c, e] + lin[c, 1] * u[1, c, e] + lin[c, 2] * u[2, c, e]
+        fl -= 2.0 * (omb[0] * (vd[1, 2, e] - vd[2, 1, e]) + omb[1] * (vd[2, 0, e] - vd[0, 2, e])
+                     + omb[2] * (vd[0, 1, e] - vd[1, 0, e]))
+        f_e[e] += fl
+    return m * _dot3(dpt, grav) + _dot3(s1, gb)
+
+
+@njit(cache=True)
+def _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_ptr, kc_col, kc_val, evecs, par, q, v,
+                     tau, do_dynamics, do_constraints, mass, force, phi, phi_q, scalars):
     """Fill M (n x n), F (n,), the chains' gravitational potential ``scalars[0]`` (if ``do_dynamics``) and
     Phi (12,), Phi_q (12 x n) (if ``do_constraints``).
 
@@ -88,11 +258,11 @@ def _evaluate_kernel(geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col
     columns of Phi_q's rows): the other entries of the outputs must be zero on entry.
 
     geo (3, 4, 3): per chain u_i, t_i, A_i, r_p u_i;  rods (4, 2): driving link positions and weights,
-    intermediate link positions and weights;  pts (2, p): the driven link's Gauss points x and rho A dx;
-    nz_ptr, nz_rc, nz_val: non-zeros (component, coordinate, value) of each point's N_p;
-    m_ee (n_e, n_e): the constant elastic mass block;  kc_ptr, kc_col, kc_val (nnz, 2): the stiffness and
-    damping matrices (rows compressed, their common non-zeros);  evecs (7 + r, n_e): tip displacement (3),
-    tip rotation (3) per coordinate, sum J_p N_t,p, then the r strain rows of the geometric stiffening
+    intermediate link positions and weights;  pair_ptr, pair_col, pair_val: the driven link's second inertia
+    shape integrals S_dc, compressed rows (:func:`_driven_link_inertia`);  gs_span (elements, 2): the coordinates
+    [lo, hi) each element's strain rows of the geometric stiffening can touch;  m_ee (n_e, n_e): the constant elastic mass block;  kc_ptr, kc_col, kc_val (nnz, 2): the stiffness and
+    damping matrices (rows compressed, their common non-zeros);  evecs (13 + r, n_e): tip displacement (3),
+    tip rotation (3) per coordinate, sum J_p N_t,p, the first inertia shape integrals S_c, S_xc (6), then the r strain rows of the geometric stiffening
     (:class:`flexrobot.fem.geometric.GeometricStiffening`, used if ``par[_P_GS] > 0``);  par: scalars
     (see ``_P_*``).
     """
@@ -102,21 +272,21 @@ def _evaluate_kernel(geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col
     l1, l2, l3 = par[_P_L1], par[_P_L2], par[_P_L3]
     grav = par[_P_G:_P_G + 3]
     jt_sum, it = par[_P_JT], par[_P_IT]
-    n_pts = pts.shape[1]
 
-    vec = np.empty((29, 3))  # 3-vector temporaries (views, one allocation)
+    vec = np.empty((38, 3))  # 3-vector temporaries (views, one allocation)
     e1, e2, n0, cpt, dpt = vec[0], vec[1], vec[2], vec[3], vec[4]
-    r, dr, rho, ub, nd = vec[5], vec[6], vec[7], vec[8], vec[9]
-    omega, avp, a_d, vp, gv = vec[10], vec[11], vec[12], vec[13], vec[14]
-    gb, tmp, tmp2, vel_e, fr = vec[15], vec[16], vec[17], vec[18], vec[19]
-    att, a5, a4, a4b, ubt = vec[20], vec[21], vec[22], vec[23], vec[24]
-    rho_t, tip, fa5, rgm = vec[25], vec[26], vec[27], vec[28]
+    r, dr, omega, avp, a_d = vec[5], vec[6], vec[7], vec[8], vec[9]
+    vp, gv, tmp, tmp2, fr = vec[10], vec[11], vec[12], vec[13], vec[14]
+    att, a5, a4, a4b, ubt = vec[15], vec[16], vec[17], vec[18], vec[19]
+    rho_t, tip, fa5, rgm = vec[20], vec[21], vec[22], vec[23]
+    lvec = vec[24:]  # the driven link's (_driven_link_inertia)
+    uv = np.empty((2, 3, 3, ne))
     gs_scratch = np.empty(max(1, int(par[_P_GS + 3])))  # the geometric stiffening's slopes of one element
-    mat = np.empty((8, 3, 3))  # 3x3 temporaries
+    mat = np.empty((10, 3, 3))  # 3x3 temporaries
     frame = mat[0]  # columns d, y = e2 x d, e2
-    jac = mat[1]  # rows: the three rigid columns j_0, j_1, j_2 of a point's Jacobian
-    bjac = mat[2]  # rows: m_p A^T j_k
-    mrr, inertia, rot, rg, gmat = mat[3], mat[4], mat[5], mat[6], mat[7]
+    jac = mat[1]  # rows: the three rigid columns j_0, j_1, j_2 of the tip's Jacobian
+    mrr, inertia, rot, rg, gmat = mat[2], mat[3], mat[4], mat[5], mat[6]
+    lmat = mat[7:]
 
     if do_constraints:
         alpha = q[ps + 3:ps + 6]
@@ -185,60 +355,15 @@ def _evaluate_kernel(geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col
                 fr[0] += w * _dot3(tmp, gv)
                 fr[1] += w * _dot3(r, gv)
                 epot -= w * (_dot3(base, grav) + _dot3(dr, grav))
-            mrr[1, 0] = mrr[0, 1]
 
-            # driven link: r = D_i + rho, rho = A (x_bar + N_p eta)
+            # driven link: r = D_i + rho, rho = A (x_bar + N_p eta), from its inertia shape integrals
             for a in range(3):
                 omega[a] = wb * t[a] + w3 * e2[a]
                 avp[a] = w3 * wb * n0[a]
                 a_d[a] = -l1 * w1 * w1 * e1[a] - l2 * wb * wb * e2[a]
-            for p in range(n_pts):
-                x, w = pts[0, p], pts[1, p]
-                ub[0], ub[1], ub[2] = x, 0.0, 0.0
-                nd[0], nd[1], nd[2] = 0.0, 0.0, 0.0
-                for z in range(nz_ptr[p], nz_ptr[p + 1]):
-                    comp, col, val = nz_rc[z, 0], nz_rc[z, 1], nz_val[z]
-                    ub[comp] += val * eta[col]
-                    nd[comp] += val * etad[col]
-                for a in range(3):
-                    rho[a] = frame[a, 0] * ub[0] + frame[a, 1] * ub[1] + frame[a, 2] * ub[2]
-                    vel_e[a] = frame[a, 0] * nd[0] + frame[a, 1] * nd[1] + frame[a, 2] * nd[2]
-                    r[a] = dpt[a] + rho[a]
-                    dr[a] = r[a] - base[a]
-                    tmp2[a] = r[a] - cpt[a]
-                _cross_into(t, dr, jac[0])
-                _cross_into(t, tmp2, jac[1])
-                _cross_into(e2, rho, jac[2])
-                # velocity-product acceleration: a_D + alpha x rho + omega x (omega x rho) + 2 omega x (A N eta_dot)
-                _cross_into(avp, rho, vp)
-                _cross_into(omega, rho, tmp)
-                _cross_into(omega, tmp, tmp2)
-                _cross_into(omega, vel_e, tmp)
-                for a in range(3):
-                    vp[a] += a_d[a] + tmp2[a] + 2.0 * tmp[a]
-                    gv[a] = grav[a] - vp[a]
-                for a in range(3):
-                    for b in range(a, 3):
-                        mrr[a, b] += w * _dot3(jac[a], jac[b])
-                    fr[a] += w * _dot3(jac[a], gv)
-                epot -= w * _dot3(r, grav)
-                if ne:
-                    for k in range(3):
-                        for b in range(3):
-                            bjac[k, b] = w * (frame[0, b] * jac[k, 0] + frame[1, b] * jac[k, 1]
-                                              + frame[2, b] * jac[k, 2])
-                    for b in range(3):
-                        gb[b] = w * (frame[0, b] * gv[0] + frame[1, b] * gv[1] + frame[2, b] * gv[2])
-                    for z in range(nz_ptr[p], nz_ptr[p + 1]):
-                        comp, col, val = nz_rc[z, 0], nz_rc[z, 1], nz_val[z]
-                        mass[o, o + 3 + col] += bjac[0, comp] * val
-                        mass[o + 1, o + 3 + col] += bjac[1, comp] * val
-                        mass[o + 2, o + 3 + col] += bjac[2, comp] * val
-                        force[o + 3 + col] += gb[comp] * val
-            for a in range(3):
-                for b in range(a):
-                    mrr[a, b] = mrr[b, a]
-
+            epot -= _driven_link_inertia(evecs[_SHAPE_ROW:_GS_ROW], pair_ptr, pair_col, pair_val, par, frame, t, e2, base, cpt, dpt, omega, avp,
+                                         a_d, grav, eta, etad, mrr, fr, mass[o:o + 3, o + 3:o + nc],
+                                         force[o + 3:o + nc], uv, lvec, lmat)
             # rotary inertia of the sections: torsion (spin s3 beta_dot + N_t eta_dot) and transverse
             twist = evecs[6]
             s_sum = jt_sum * s3 * wb
@@ -266,14 +391,10 @@ def _evaluate_kernel(geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col
             # geometric stiffening: the nonlinear part of the axial strain energy (fem/geometric.py)
             if ne and par[_P_GS] > 0.0:
                 strain_rows, gs_par = evecs[_GS_ROW:], par[_P_GS:_P_GS + 4]
-                gpe = n_pts // int(par[_P_GS + 2])  # Gauss points per element (element-major, as the rows)
                 for e in range(int(par[_P_GS + 2])):
-                    # the element's strain rows are non-zero only where its points' N_p are (its bending and
-                    # axial DOFs): all coordinates for Craig-Bampton, the element's own for full FE
-                    lo, hi = ne, 0
-                    for z in range(nz_ptr[e * gpe], nz_ptr[(e + 1) * gpe]):
-                        lo = min(lo, nz_rc[z, 1])
-                        hi = max(hi, nz_rc[z, 1] + 1)
+                    # the element's strain rows are non-zero only in its points' coordinates: all of them for
+                    # Craig-Bampton, the element's own for full FE
+                    lo, hi = gs_span[e, 0], gs_span[e, 1]
                     element_force_into(strain_rows, gs_par, eta, force[o + 3:o + nc], -1.0, e, lo, hi, gs_scratch)
             # joint friction and drive torque
             fr[0] -= par[_P_VD] * v[o]
@@ -406,13 +527,14 @@ def tangent_stiffness_damping_kernel(kc_ptr, kc_col, kc_val, evecs, par, q, v, t
 
 
 @njit(cache=True)
-def _evaluate_batch_kernel(geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par, qs, vs,
+def _evaluate_batch_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_ptr, kc_col, kc_val, evecs, par, qs,
+                           vs,
                            taus, masses, forces):
     """masses[k], forces[k] = M(qs[k]), F(qs[k], vs[k]) + B taus[k] for every row k (:func:`_evaluate_kernel`)."""
     nk = CLOSURE_PER_CHAIN * 3
     phi, phi_q, scalars = np.zeros(nk), np.zeros((nk, 0)), np.zeros(1)
     for k in range(qs.shape[0]):
-        _evaluate_kernel(geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
+        _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
                          qs[k], vs[k], taus[k], True, False, masses[k], forces[k], phi, phi_q, scalars)
 
 
@@ -588,17 +710,12 @@ class RobotModel:
                                    dtype=np.float64)
         rods = np.array([self.driving.positions_m, self.driving.weights_kg,
                          self.intermediate.positions_m, self.intermediate.weights_kg], dtype=np.float64)
-        pts = np.array([link.x_m, link.mass_weight_kg], dtype=np.float64)
+        scalars, s_first, second = link.inertia_shape_integrals()
+        pairs = np.transpose(second, (0, 1, 3, 2)).reshape(9 * ne, ne)  # rows (3 d + c) n + k, columns j
+        rows, cols = np.nonzero(pairs)
+        pair_ptr = np.searchsorted(rows, np.arange(9 * ne + 1)).astype(np.int64)
+        pair_col, pair_val = cols.astype(np.int64), np.ascontiguousarray(pairs[rows, cols], dtype=np.float64)
         n_disp = np.asarray(link.n_disp, dtype=np.float64)
-        nz_ptr = np.zeros(len(link.x_m) + 1, dtype=np.int64)
-        rc, val = [], []
-        for p in range(len(link.x_m)):
-            comp, col = np.nonzero(n_disp[p])
-            rc.extend(zip(comp, col))
-            val.extend(n_disp[p, comp, col])
-            nz_ptr[p + 1] = len(val)
-        nz_rc = np.array(rc, dtype=np.int64).reshape(-1, 2)
-        nz_val = np.array(val, dtype=np.float64)
         # constant elastic-elastic block: sum m_p N_p^T N_p + sum J_p N_t,p^T N_t,p (= link.mass)
         m_ee = (np.einsum("p,pia,pib->ab", link.mass_weight_kg, n_disp, n_disp)
                 + np.einsum("p,pa,pb->ab", link.twist_weight_kg_m2, link.n_twist, link.n_twist))
@@ -611,9 +728,15 @@ class RobotModel:
         kc_val = np.ascontiguousarray(np.column_stack((k_ee[rows, cols], c_ee[rows, cols])), dtype=np.float64)
         gs = link.geometric
         strain_rows = np.zeros((0, ne)) if gs is None else gs.rows
+        # the coordinates [lo, hi) of the points of each element of the geometric stiffening (element-major)
+        n_gs = 0 if gs is None else int(gs.parameters[2])
+        gs_span = np.zeros((n_gs, 2), dtype=np.int64)
+        for e, block in enumerate(np.split(n_disp, n_gs) if n_gs else []):
+            touched = np.nonzero(np.any(block != 0.0, axis=(0, 1)))[0]
+            gs_span[e] = (touched.min(), touched.max() + 1) if touched.size else (ne, 0)
         evecs = np.ascontiguousarray(np.vstack((link.tip_disp, link.tip_rot,
                                                 (link.twist_weight_kg_m2 @ link.n_twist).reshape(1, ne),
-                                                strain_rows)), dtype=np.float64)
+                                                s_first.reshape(6, ne), strain_rows)), dtype=np.float64)
         fr = self.config.friction
         par = np.zeros(_N_PAR)
         par[_P_L1], par[_P_L2], par[_P_L3] = self.driving.length_m, self.intermediate.length_m, link.length_m
@@ -626,7 +749,8 @@ class RobotModel:
         par[_P_IP:_P_IP + 9] = np.asarray(self.platform.inertia_kg_m2, dtype=float).ravel()
         if gs is not None:
             par[_P_GS:_P_GS + 4] = gs.parameters
-        return (geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par, np.zeros(3))
+        par[_P_LM:_P_LM + 3] = scalars
+        return (geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_ptr, kc_col, kc_val, evecs, par, np.zeros(3))
 
     # -- sizes and indices ------------------------------------------------------------------------
     @property

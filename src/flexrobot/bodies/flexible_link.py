@@ -10,8 +10,9 @@ DOFs (Psi = I, full FE) or Craig-Bampton coordinates (Psi from :func:`flexrobot.
 
 This module holds the link's constant description: quadrature points and weights, interpolation matrices
 in the reduced basis, stiffness and Rayleigh damping (which are constant in the floating frame), and the
-tip's interpolation for the Hooke joint. The rigid-elastic coupling integrals are evaluated per step by
-:mod:`flexrobot.system` from these arrays (Shabana, "Dynamics of Multibody Systems", 4th ed., ch. 5).
+tip's interpolation for the Hooke joint, and the inertia shape integrals (:meth:`FlexibleLinkModel.
+inertia_shape_integrals`) from which :mod:`flexrobot.system` evaluates the rigid-elastic coupling per step
+(Shabana, "Dynamics of Multibody Systems", 4th ed., ch. 5).
 """
 
 from __future__ import annotations
@@ -156,6 +157,44 @@ class FlexibleLinkModel:
             geometric=(GeometricStiffening.from_mesh(mesh, basis, per_link=config.fem.modes > 0)
                        if config.fem.geometric_stiffening else None),
         )
+
+    def inertia_shape_integrals(self):
+        """The link's inertia shape integrals (Shabana, "Dynamics of Multibody Systems", 4th ed., sec. 5.4),
+        as sums over its quadrature points p with weights m_p = rho A dx, u_bar_p = (x_p, 0, 0):
+
+            m = sum m_p,   s_x = sum m_p x_p,   s_xx = sum m_p x_p^2                     (kg, kg m, kg m^2)
+            S_c = sum m_p N_p[c, :],    S_xc = sum m_p x_p N_p[c, :]                      (rows c = x, y, z)
+            S_dc = sum m_p N_p[d, :]^T N_p[c, :]                                          (n x n, d, c = x, y, z)
+
+        With them every sum over the points that the driven link's M and F need (``system._driven_link_inertia``)
+        is a polynomial in the elastic coordinates and rates whose cost does not depend on the points: the same
+        sums, evaluated in another order (they equal the point-by-point ones to rounding).
+
+        Returns
+        -------
+        scalars : ndarray (3,)
+            m, s_x, s_xx.
+        first : ndarray (6, n)
+            S_x, S_y, S_z, then S_xx, S_xy, S_xz (rows of the first moments, times x for the last three).
+        second : ndarray (3, 3, n, n)
+            S_dc.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> link = FlexibleLinkModel.from_config(default_config().with_fem(elements=2))
+        >>> scalars, first, second = link.inertia_shape_integrals()
+        >>> round(float(scalars[0]), 9), round(float(scalars[1] / scalars[0]), 9)   # 1.5 kg, centre at L / 2
+        (1.5, 0.4)
+        >>> bool(np.allclose(second[0, 0] + second[1, 1] + second[2, 2] + np.einsum(
+        ...     "p,pa,pb->ab", link.twist_weight_kg_m2, link.n_twist, link.n_twist), link.mass))   # M = trace + torsion
+        True
+        """
+        w, x, nd = self.mass_weight_kg, self.x_m, self.n_disp
+        scalars = np.array([w.sum(), w @ x, w @ (x * x)])
+        first = np.vstack((np.einsum("p,pcj->cj", w, nd), np.einsum("p,p,pcj->cj", w, x, nd)))
+        second = np.einsum("p,pdj,pck->dcjk", w, nd, nd)
+        return scalars, first, second
 
     def strain_energy_J(self, q_f) -> float:
         """Strain energy 1/2 q^T K q (+ the geometric part, if on) of elastic coordinates ``q_f`` (J).

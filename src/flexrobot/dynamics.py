@@ -675,7 +675,7 @@ ELASTIC_OUTPUTS = tuple([name for i in (1, 2, 3) for name in
 
 
 @njit(cache=True)
-def strain_energy_kernel(q, starts, n_elastic, stiffness, rows, parameters, geometric):
+def strain_energy_kernel(q, starts, n_elastic, stiffness, rows, nonzeros, parameters, geometric):
     """The driven links' strain energy (J): per chain 1/2 eta^T K eta (+ the geometric part when ``geometric``),
     eta = q[start:start + n_elastic], the sum of :meth:`FlexibleLinkModel.strain_energy_J` over the chains in one
     call (the same terms, summed in the same order as q @ K @ q)."""
@@ -690,7 +690,7 @@ def strain_energy_kernel(q, starts, n_elastic, stiffness, rows, parameters, geom
             linear += w * eta[k]
         link = 0.5 * linear
         if geometric:
-            link += geometric_energy(rows, parameters, np.ascontiguousarray(eta))
+            link += geometric_energy(rows, nonzeros, parameters, np.ascontiguousarray(eta))
         u += link
     return u
 
@@ -787,10 +787,11 @@ def plant_measure_kernel(q, v, drive_index, platform_start, strain_rows, out):
 @njit(cache=True)
 def plant_outputs_kernel(q, args, row):
     """:meth:`RobotPlant.outputs` into ``row``: the columns of :data:`ELASTIC_OUTPUTS`, then the strain energy (J)."""
-    tip_disp, n_chain, axes, rotation_start, starts, n_elastic, stiffness, rows, parameters, geometric = args
+    tip_disp, n_chain, axes, rotation_start, starts, n_elastic, stiffness, rows, nonzeros, parameters, geometric = args
     elastic_outputs_kernel(q.reshape((1, q.shape[0])), tip_disp, n_chain, axes, rotation_start,
                            row[:len(ELASTIC_OUTPUTS)].reshape((1, len(ELASTIC_OUTPUTS))))
-    row[len(ELASTIC_OUTPUTS)] = strain_energy_kernel(q, starts, n_elastic, stiffness, rows, parameters, geometric)
+    row[len(ELASTIC_OUTPUTS)] = strain_energy_kernel(q, starts, n_elastic, stiffness, rows, nonzeros, parameters,
+                                                     geometric)
 
 
 def elastic_outputs(model, chains, q) -> dict:
@@ -980,6 +981,7 @@ class RobotPlant:
         self._strain_energy_terms = (
             np.array([sl.start for sl in self.model.elastic_slices()], dtype=np.int64), link.n_coordinates,
             np.ascontiguousarray(link.stiffness, dtype=float), np.zeros((1, 1)) if geo is None else geo.rows,
+            np.zeros((1, 1), dtype=np.int64) if geo is None else geo.row_nonzeros,
             np.zeros(4) if geo is None else geo.parameters, geo is not None)
         self._rest = None  # (p0, q, v, acc, lambda, holding torques) of the last equilibrium
         self.reset(p0)

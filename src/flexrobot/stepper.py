@@ -267,7 +267,7 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
     step whose predictor has moved one by more than ``refresh_tol`` (N) refactorises (``axial_now``:
     scratch). The state is updated after each converged step only.
     """
-    geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_ptr, kc_col, kc_val, evecs, par = kd
+    geo, rods, pair_ptr, pair_col, pair_val, gs_nz, m_ee, kc_ptr, kc_col, kc_val, evecs, par = kd
     h, alpha_m, alpha_f, gamma, beta, beta_p, gamma_p = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
     c_c, c_k = gamma_p / beta_p, 1.0 / beta_p
     n, m = q.shape[0], lam.shape[0]
@@ -287,7 +287,7 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
         for i in range(m):
             lam1[i] = lam[i]
         if stiffening and flags[0] == 1:  # the geometric stiffness of the factors still close to K_g(q1)?
-            axial_forces_kernel(evecs, par, q1, n_chain, axial_now)
+            axial_forces_kernel(evecs, gs_nz, par, q1, n_chain, axial_now)
             if axial_forces_moved(axial_now, axial, refresh_tol):
                 flags[0] = 0
         converged = False
@@ -296,15 +296,15 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
         dq_prev = dl_prev = np.inf
         theta, theta_l = theta_last, theta_l_last  # the last step's contractions: first estimates of this one's
         for it in range(max_iter):
-            _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
+            _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_nz, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
                              q1, v1, tau, True, True, mass, force, phi, phi_q, scalars)
             if drive.shape[0] > 0:
                 for i in range(drive_index.shape[0]):
                     phi[n_closure + i] = q1[drive_index[i]] - drive[k_first + k + 1, i]
             if flags[0] == 0:
-                tangent_stiffness_damping_kernel(kc_ptr, kc_col, kc_val, evecs, par, q1, v1, tk, tc)
+                tangent_stiffness_damping_kernel(kc_ptr, kc_col, kc_val, evecs, gs_nz, par, q1, v1, tk, tc)
                 if stiffening:
-                    axial_forces_kernel(evecs, par, q1, n_chain, axial)
+                    axial_forces_kernel(evecs, gs_nz, par, q1, n_chain, axial)
                 counters[1] += 1
                 ok = _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, flags[2] == 1,
                                     touch, wt, sf, u_ptr, u_col)
@@ -377,12 +377,12 @@ def advance_held(args, k_first, tau_tab, n_steps):
 def constraint_errors(kd, qs, out):
     """out[k] = max |Phi(qs[k])| (m, rad) of the closure, for each row of ``qs`` (the kernel's constraint
     pass only)."""
-    geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_ptr, kc_col, kc_val, evecs, par = kd
+    geo, rods, pair_ptr, pair_col, pair_val, gs_nz, m_ee, kc_ptr, kc_col, kc_val, evecs, par = kd
     n = qs.shape[1]
     phi, phi_q = np.zeros(12), np.zeros((12, n))
     dummy_m, dummy_f, scalars, tau = np.zeros((0, 0)), np.zeros(0), np.zeros(1), np.zeros(3)
     for k in range(qs.shape[0]):
-        _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
+        _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_nz, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
                          qs[k], qs[k], tau, False, True, dummy_m, dummy_f, phi, phi_q, scalars)
         out[k] = _max_abs(phi)
 

@@ -249,7 +249,7 @@ def _driven_link_inertia(s_first, pair_ptr, pair_col, pair_val, par, frame, t, e
 
 
 @njit(cache=True)
-def _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_ptr, kc_col, kc_val, evecs, par, q, v,
+def _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_nz, m_ee, kc_ptr, kc_col, kc_val, evecs, par, q, v,
                      tau, do_dynamics, do_constraints, mass, force, phi, phi_q, scalars):
     """Fill M (n x n), F (n,), the chains' gravitational potential ``scalars[0]`` (if ``do_dynamics``) and
     Phi (12,), Phi_q (12 x n) (if ``do_constraints``).
@@ -259,8 +259,8 @@ def _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_
 
     geo (3, 4, 3): per chain u_i, t_i, A_i, r_p u_i;  rods (4, 2): driving link positions and weights,
     intermediate link positions and weights;  pair_ptr, pair_col, pair_val: the driven link's second inertia
-    shape integrals S_dc, compressed rows (:func:`_driven_link_inertia`);  gs_span (elements, 2): the coordinates
-    [lo, hi) each element's strain rows of the geometric stiffening can touch;  m_ee (n_e, n_e): the constant elastic mass block;  kc_ptr, kc_col, kc_val (nnz, 2): the stiffness and
+    shape integrals S_dc, compressed rows (:func:`_driven_link_inertia`);  gs_nz: the non-zero columns of the
+    geometric stiffening's strain rows (:attr:`~flexrobot.fem.geometric.GeometricStiffening.row_nonzeros`);  m_ee (n_e, n_e): the constant elastic mass block;  kc_ptr, kc_col, kc_val (nnz, 2): the stiffness and
     damping matrices (rows compressed, their common non-zeros);  evecs (13 + r, n_e): tip displacement (3),
     tip rotation (3) per coordinate, sum J_p N_t,p, the first inertia shape integrals S_c, S_xc (6), then the r strain rows of the geometric stiffening
     (:class:`flexrobot.fem.geometric.GeometricStiffening`, used if ``par[_P_GS] > 0``);  par: scalars
@@ -392,10 +392,7 @@ def _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_
             if ne and par[_P_GS] > 0.0:
                 strain_rows, gs_par = evecs[_GS_ROW:], par[_P_GS:_P_GS + 4]
                 for e in range(int(par[_P_GS + 2])):
-                    # the element's strain rows are non-zero only in its points' coordinates: all of them for
-                    # Craig-Bampton, the element's own for full FE
-                    lo, hi = gs_span[e, 0], gs_span[e, 1]
-                    element_force_into(strain_rows, gs_par, eta, force[o + 3:o + nc], -1.0, e, lo, hi, gs_scratch)
+                    element_force_into(strain_rows, gs_nz, gs_par, eta, force[o + 3:o + nc], -1.0, e, gs_scratch)
             # joint friction and drive torque
             fr[0] -= par[_P_VD] * v[o]
             if par[_P_CD] > 0.0:
@@ -479,7 +476,7 @@ def _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_
 
 
 @njit(cache=True)
-def elastic_tangent_stiffness_kernel(kc_ptr, kc_col, kc_val, evecs, par, q, tk):
+def elastic_tangent_stiffness_kernel(kc_ptr, kc_col, kc_val, evecs, gs_nz, par, q, tk):
     """Write each chain's elastic block of K_t(q) = -dF_elastic/dq into ``tk`` (n x n; other entries left
     untouched): the driven link's elastic stiffness K (constant in the floating frame) plus, with geometric
     stiffening (``par[_P_GS] > 0``), its Hessian K_g(eta) (:func:`~flexrobot.fem.geometric.geometric_tangent_into`:
@@ -496,11 +493,11 @@ def elastic_tangent_stiffness_kernel(kc_ptr, kc_col, kc_val, evecs, par, q, tk):
             for z in range(kc_ptr[a], kc_ptr[a + 1]):
                 tk[o + a, o + kc_col[z]] = kc_val[z, 0]
         if ne and par[_P_GS] > 0.0:
-            geometric_tangent_into(evecs[_GS_ROW:], par[_P_GS:_P_GS + 4], q[o:o + ne], tk[o:o + ne, o:o + ne])
+            geometric_tangent_into(evecs[_GS_ROW:], gs_nz, par[_P_GS:_P_GS + 4], q[o:o + ne], tk[o:o + ne, o:o + ne])
 
 
 @njit(cache=True)
-def tangent_stiffness_damping_kernel(kc_ptr, kc_col, kc_val, evecs, par, q, v, tk, tc):
+def tangent_stiffness_damping_kernel(kc_ptr, kc_col, kc_val, evecs, gs_nz, par, q, v, tk, tc):
     """Fill K_t and C_t (n x n, zero outside the chains' diagonal blocks on entry) of the Newton iteration
     matrix at (q, v): per chain the elastic tangent stiffness (:func:`elastic_tangent_stiffness_kernel`,
     with the geometric stiffening), the link's Rayleigh damping, the joints' viscous friction and the slope
@@ -509,7 +506,7 @@ def tangent_stiffness_damping_kernel(kc_ptr, kc_col, kc_val, evecs, par, q, v, t
 
     The iteration matrix only steers Newton's convergence, not its solution.
     """
-    elastic_tangent_stiffness_kernel(kc_ptr, kc_col, kc_val, evecs, par, q, tk)
+    elastic_tangent_stiffness_kernel(kc_ptr, kc_col, kc_val, evecs, gs_nz, par, q, tk)
     ne = kc_ptr.shape[0] - 1
     nc = 3 + ne
     for ch in range(3):
@@ -527,22 +524,22 @@ def tangent_stiffness_damping_kernel(kc_ptr, kc_col, kc_val, evecs, par, q, v, t
 
 
 @njit(cache=True)
-def _evaluate_batch_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_ptr, kc_col, kc_val, evecs, par, qs,
+def _evaluate_batch_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_nz, m_ee, kc_ptr, kc_col, kc_val, evecs, par, qs,
                            vs,
                            taus, masses, forces):
     """masses[k], forces[k] = M(qs[k]), F(qs[k], vs[k]) + B taus[k] for every row k (:func:`_evaluate_kernel`)."""
     nk = CLOSURE_PER_CHAIN * 3
     phi, phi_q, scalars = np.zeros(nk), np.zeros((nk, 0)), np.zeros(1)
     for k in range(qs.shape[0]):
-        _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
+        _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_nz, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
                          qs[k], vs[k], taus[k], True, False, masses[k], forces[k], phi, phi_q, scalars)
 
 
 @njit(cache=True)
-def axial_forces_kernel(evecs, par, q, n_chain, out):
+def axial_forces_kernel(evecs, gs_nz, par, q, n_chain, out):
     """out[ch, e] = axial force N_e (N) of element e of chain ch's driven link at q (geometric stiffening on)."""
     for ch in range(3):
-        axial_forces_into(evecs[_GS_ROW:], par[_P_GS:_P_GS + 4], q[ch * n_chain + 3:(ch + 1) * n_chain], out[ch])
+        axial_forces_into(evecs[_GS_ROW:], gs_nz, par[_P_GS:_P_GS + 4], q[ch * n_chain + 3:(ch + 1) * n_chain], out[ch])
 
 
 @njit(cache=True)
@@ -728,12 +725,7 @@ class RobotModel:
         kc_val = np.ascontiguousarray(np.column_stack((k_ee[rows, cols], c_ee[rows, cols])), dtype=np.float64)
         gs = link.geometric
         strain_rows = np.zeros((0, ne)) if gs is None else gs.rows
-        # the coordinates [lo, hi) of the points of each element of the geometric stiffening (element-major)
-        n_gs = 0 if gs is None else int(gs.parameters[2])
-        gs_span = np.zeros((n_gs, 2), dtype=np.int64)
-        for e, block in enumerate(np.split(n_disp, n_gs) if n_gs else []):
-            touched = np.nonzero(np.any(block != 0.0, axis=(0, 1)))[0]
-            gs_span[e] = (touched.min(), touched.max() + 1) if touched.size else (ne, 0)
+        gs_nz = np.zeros((0, 1), dtype=np.int64) if gs is None else gs.row_nonzeros
         evecs = np.ascontiguousarray(np.vstack((link.tip_disp, link.tip_rot,
                                                 (link.twist_weight_kg_m2 @ link.n_twist).reshape(1, ne),
                                                 s_first.reshape(6, ne), strain_rows)), dtype=np.float64)
@@ -750,7 +742,7 @@ class RobotModel:
         if gs is not None:
             par[_P_GS:_P_GS + 4] = gs.parameters
         par[_P_LM:_P_LM + 3] = scalars
-        return (geo, rods, pair_ptr, pair_col, pair_val, gs_span, m_ee, kc_ptr, kc_col, kc_val, evecs, par, np.zeros(3))
+        return (geo, rods, pair_ptr, pair_col, pair_val, gs_nz, m_ee, kc_ptr, kc_col, kc_val, evecs, par, np.zeros(3))
 
     # -- sizes and indices ------------------------------------------------------------------------
     @property
@@ -1078,7 +1070,7 @@ class RobotModel:
         True
         """
         kd = self._kernel_data
-        elastic_tangent_stiffness_kernel(kd[7], kd[8], kd[9], kd[10], kd[11], _as_vector(q), out)
+        elastic_tangent_stiffness_kernel(kd[7], kd[8], kd[9], kd[10], kd[5], kd[11], _as_vector(q), out)
         return out
 
     def refresh_tangent_stiffness(self, q, out: np.ndarray, axial_N: np.ndarray) -> bool:
@@ -1115,7 +1107,7 @@ class RobotModel:
         q = _as_vector(q)
         kd = self._kernel_data
         now = np.empty_like(axial_N)
-        axial_forces_kernel(kd[10], kd[11], q, self.n_chain, now)
+        axial_forces_kernel(kd[10], kd[5], kd[11], q, self.n_chain, now)
         if not axial_forces_moved(now, axial_N, self.tangent_refresh_tol_N):
             return False
         axial_N[:, :] = now
@@ -1149,7 +1141,7 @@ class RobotModel:
         q = np.zeros(n) if q is None else _as_vector(q)
         v = np.zeros(n) if v is None else _as_vector(v)
         kd = self._kernel_data
-        tangent_stiffness_damping_kernel(kd[7], kd[8], kd[9], kd[10], kd[11], q, v, k, c)
+        tangent_stiffness_damping_kernel(kd[7], kd[8], kd[9], kd[10], kd[5], kd[11], q, v, k, c)
         return k, c
 
     # -- closure constraints ----------------------------------------------------------------------

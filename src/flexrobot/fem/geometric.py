@@ -172,6 +172,28 @@ class GeometricStiffening:
                    sec.elastic_modulus_Pa * sec.area_m2, le)
 
     @property
+    def row_nonzeros(self) -> np.ndarray:
+        """Each strain row's non-zero columns (rows x (1 + w), int): [count, columns...], the rest 0 (an
+        element's rows touch its own DOFs only: its slopes 4 of them, its mean strain 2).
+
+        Examples
+        --------
+        >>> from flexrobot.spinup import krb_mesh
+        >>> nz = GeometricStiffening.from_mesh(krb_mesh(2)).row_nonzeros
+        >>> nz[0, :1 + nz[0, 0]].tolist()   # element 1's mean strain: u_x of its free node
+        [1, 0]
+        >>> nz[10, :1 + nz[10, 0]].tolist()   # element 2's first v' row: u_y, theta_z of both its nodes
+        [4, 1, 5, 7, 11]
+        """
+        mask = self.rows != 0.0
+        counts = mask.sum(axis=1)
+        out = np.zeros((len(mask), 1 + int(counts.max(initial=0))), dtype=np.int64)
+        out[:, 0] = counts
+        for r, row in enumerate(mask):
+            out[r, 1:1 + counts[r]] = np.nonzero(row)[0]
+        return out
+
+    @property
     def parameters(self) -> np.ndarray:
         """(EA, L_e, n_elements, 2 G): the scalars of :func:`geometric_force_into` and friends.
 
@@ -202,7 +224,7 @@ class GeometricStiffening:
         (0.0, True)
         """
         out = np.zeros(self.n_elements)
-        axial_forces_into(self.rows, self.parameters, np.ascontiguousarray(q, dtype=np.float64), out)
+        axial_forces_into(self.rows, self.row_nonzeros, self.parameters, np.ascontiguousarray(q, dtype=np.float64), out)
         return out
 
     def strain_energy_J(self, q) -> float:
@@ -221,7 +243,7 @@ class GeometricStiffening:
         >>> geo.strain_energy_J(q)
         0.0
         """
-        return float(geometric_energy(self.rows, self.parameters, np.ascontiguousarray(q, dtype=np.float64)))
+        return float(geometric_energy(self.rows, self.row_nonzeros, self.parameters, np.ascontiguousarray(q, dtype=np.float64)))
 
     def internal_force(self, q) -> np.ndarray:
         """g = dU/dq beyond K q (N, N m).
@@ -242,7 +264,7 @@ class GeometricStiffening:
         True
         """
         out = np.zeros(self.rows.shape[1])
-        geometric_force_into(self.rows, self.parameters, np.ascontiguousarray(q, dtype=np.float64), out, 1.0)
+        geometric_force_into(self.rows, self.row_nonzeros, self.parameters, np.ascontiguousarray(q, dtype=np.float64), out, 1.0)
         return out
 
     def tangent_stiffness(self, q) -> np.ndarray:
@@ -266,111 +288,121 @@ class GeometricStiffening:
         """
         n = self.rows.shape[1]
         out = np.zeros((n, n))
-        geometric_tangent_into(self.rows, self.parameters, np.ascontiguousarray(q, dtype=np.float64), out)
+        geometric_tangent_into(self.rows, self.row_nonzeros, self.parameters, np.ascontiguousarray(q, dtype=np.float64), out)
         return out
 
 
 @njit(cache=True)
-def _element_state(rows, par, q, e, lo, hi):
-    """(a_e . q, s_e) of element e, its rows' non-zeros in columns lo..hi-1."""
+def _element_state(rows, nz, par, q, e):
+    """(a_e . q, s_e) of element e (its rows' non-zeros ``nz``: :attr:`GeometricStiffening.row_nonzeros`)."""
     n_row = 1 + int(par[3])
     r0 = e * n_row
     a = 0.0
-    for j in range(lo, hi):
-        a += rows[r0, j] * q[j]
+    for z in range(1, 1 + nz[r0, 0]):
+        a += rows[r0, nz[r0, z]] * q[nz[r0, z]]
     s = 0.0
-    for k in range(1, n_row):
+    for r in range(r0 + 1, r0 + n_row):
         c = 0.0
-        for j in range(lo, hi):
-            c += rows[r0 + k, j] * q[j]
+        for z in range(1, 1 + nz[r, 0]):
+            c += rows[r, nz[r, z]] * q[nz[r, z]]
         s += c * c
     return a, s
 
 
 @njit(cache=True)
-def axial_forces_into(rows, par, q, out):
+def axial_forces_into(rows, nz, par, q, out):
     """out[e] = N_e (N) of each element."""
     ea, le = par[0], par[1]
     for e in range(int(par[2])):
-        a, s = _element_state(rows, par, q, e, 0, q.shape[0])
+        a, s = _element_state(rows, nz, par, q, e)
         out[e] = ea * (a + 0.5 * s / le)
 
 
 @njit(cache=True)
-def geometric_energy(rows, par, q):
+def geometric_energy(rows, nz, par, q):
     """sum_e EA (a_e.q s_e / 2 + s_e^2 / (8 L_e)): U beyond the linear axial energy (J)."""
     ea, le = par[0], par[1]
     u = 0.0
     for e in range(int(par[2])):
-        a, s = _element_state(rows, par, q, e, 0, q.shape[0])
+        a, s = _element_state(rows, nz, par, q, e)
         u += ea * (0.5 * a * s + s * s / (8.0 * le))
     return u
 
 
 @njit(cache=True)
-def geometric_force_into(rows, par, q, out, sign):
+def geometric_force_into(rows, nz, par, q, out, sign):
     """out += sign * g(q) (the gradient of :func:`geometric_energy`)."""
     scratch = np.empty(int(par[3]))
     for e in range(int(par[2])):
-        element_force_into(rows, par, q, out, sign, e, 0, q.shape[0], scratch)
+        element_force_into(rows, nz, par, q, out, sign, e, scratch)
 
 
 @njit(cache=True)
-def element_force_into(rows, par, q, out, sign, e, lo, hi, scratch):
-    """out += sign * g_e(q) of element e, whose rows are non-zero only in columns lo..hi-1 (the caller knows:
-    e.g. the element's own DOFs in full FE coordinates); ``scratch``: 2 G floats, overwritten."""
+def element_force_into(rows, nz, par, q, out, sign, e, scratch):
+    """out += sign * g_e(q) of element e, on its rows' non-zeros ``nz`` (:attr:`GeometricStiffening.row_nonzeros`);
+    ``scratch``: 2 G floats, overwritten."""
     ea, le = par[0], par[1]
     n_slope = int(par[3])
     r0 = e * (1 + n_slope)
     a = 0.0
-    for j in range(lo, hi):
-        a += rows[r0, j] * q[j]
+    for z in range(1, 1 + nz[r0, 0]):
+        a += rows[r0, nz[r0, z]] * q[nz[r0, z]]
     s = 0.0
     for k in range(n_slope):
+        r = r0 + 1 + k
         c = 0.0
-        for j in range(lo, hi):
-            c += rows[r0 + 1 + k, j] * q[j]
+        for z in range(1, 1 + nz[r, 0]):
+            c += rows[r, nz[r, z]] * q[nz[r, z]]
         scratch[k] = c
         s += c * c
     axial = ea * (a + 0.5 * s / le)
     fa = sign * 0.5 * ea * s
-    for j in range(lo, hi):
-        out[j] += fa * rows[r0, j]
+    for z in range(1, 1 + nz[r0, 0]):
+        out[nz[r0, z]] += fa * rows[r0, nz[r0, z]]
     for k in range(n_slope):
+        r = r0 + 1 + k
         f = sign * axial * scratch[k]
-        for j in range(lo, hi):
-            out[j] += f * rows[r0 + 1 + k, j]
+        for z in range(1, 1 + nz[r, 0]):
+            out[nz[r, z]] += f * rows[r, nz[r, z]]
 
 
 @njit(cache=True)
-def geometric_tangent_into(rows, par, q, out):
-    """out += K_g(q) (n x n); allocation apart from one n-vector."""
+def geometric_tangent_into(rows, nz, par, q, out):
+    """out += K_g(q) (n x n) on the elements' non-zeros ``nz`` (:attr:`GeometricStiffening.row_nonzeros`);
+    allocation apart from an n-vector and n indices."""
     ea, le = par[0], par[1]
     n_row = 1 + int(par[3])
     n = q.shape[0]
-    h = np.empty(n)
+    h = np.zeros(n)
+    cols = np.empty(n, dtype=np.int64)  # the coordinates where a_e or h_e is non-zero
     for e in range(int(par[2])):
         r0 = e * n_row
-        a, s = _element_state(rows, par, q, e, 0, n)
+        a, s = _element_state(rows, nz, par, q, e)
         axial = ea * (a + 0.5 * s / le)
-        for j in range(n):
-            h[j] = 0.0
-        for k in range(1, n_row):
+        for r in range(r0 + 1, r0 + n_row):
             c = 0.0
-            for j in range(n):
-                c += rows[r0 + k, j] * q[j]
-            for j in range(n):
-                h[j] += c * rows[r0 + k, j]
-            for i in range(n):
-                di = axial * rows[r0 + k, i]
-                if di != 0.0:
-                    for j in range(n):
-                        out[i, j] += di * rows[r0 + k, j]
+            for z in range(1, 1 + nz[r, 0]):
+                c += rows[r, nz[r, z]] * q[nz[r, z]]
+            for z in range(1, 1 + nz[r, 0]):
+                h[nz[r, z]] += c * rows[r, nz[r, z]]
+            for zi in range(1, 1 + nz[r, 0]):
+                i = nz[r, zi]
+                di = axial * rows[r, i]
+                for zj in range(1, 1 + nz[r, 0]):
+                    out[i, nz[r, zj]] += di * rows[r, nz[r, zj]]
+        n_cols = 0
         for i in range(n):
+            if rows[r0, i] != 0.0 or h[i] != 0.0:
+                cols[n_cols] = i
+                n_cols += 1
+        for ti in range(n_cols):
+            i = cols[ti]
             ai, hi = rows[r0, i], h[i]
-            if ai != 0.0 or hi != 0.0:
-                for j in range(n):
-                    out[i, j] += ea * (ai * h[j] + hi * rows[r0, j] + hi * h[j] / le)
+            for tj in range(n_cols):
+                j = cols[tj]
+                out[i, j] += ea * (ai * h[j] + hi * rows[r0, j] + hi * h[j] / le)
+        for ti in range(n_cols):
+            h[cols[ti]] = 0.0
 
 
 __all__ = ["GeometricStiffening", "element_geometric_stiffness", "axial_forces_into", "geometric_energy",

@@ -38,7 +38,7 @@ from .errors import SimulationError
 from .integrators import (_FAST, _SYMMETRY_TOL, GeneralizedAlphaParameters, IntegratorState, _cholesky_block,
                           _backward_block, _forward_block, _lu_factor, _lu_solve, _rcholesky_block,
                           _uinv_block)
-from .system import _P_GS, _evaluate_kernel, axial_forces_kernel, axial_forces_moved, tangent_stiffness_damping_kernel
+from .system import _P_GS, CLOSURE_PER_CHAIN, _evaluate_kernel, axial_forces_kernel, axial_forces_moved, tangent_stiffness_damping_kernel
 
 #: an iteration on reused factors that shrinks the correction by less than this triggers a refactorisation
 RATE_MAX = 0.25
@@ -56,7 +56,8 @@ _OK, _NONFINITE, _NO_CONVERGENCE, _SINGULAR = 0, 1, 2, 3
 @njit(cache=True, fastmath=_FAST)
 def _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, have_prev, touch, wt, sf, u_ptr, u_col):
     """Factorise [H, Phi_q^T; Phi_q, 0] on H's diagonal blocks ``bounds`` (see ``_factor_structured``, of
-    which this is the version with known blocks: nothing outside them is read). The column indices of each
+    which this is the version with known blocks: nothing outside them is read; ``touch[k, b]``: row k of Phi_q
+    may be non-zero in block b, :meth:`Stepper.__init__`). The column indices of each
     row's off-diagonal non-zeros of U go to ``u_col[u_ptr[i]:u_ptr[i + 1]]`` (U's elastic rows are banded:
     factorising from the last column back creates no fill-in there). False if H is not symmetric (to
     _SYMMETRY_TOL) or a factor is not positive definite."""
@@ -111,11 +112,6 @@ def _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, have_pr
         for j in range(phi_q.shape[1]):
             wt[k, j] = phi_q[k, j]
         for b in range(nb):
-            touch[k, b] = False
-            for j in range(bounds[1 + b], bounds[2 + b]):
-                if phi_q[k, j] != 0.0:
-                    touch[k, b] = True
-                    break
             if touch[k, b]:
                 _uinv_block(hf, bounds[1 + b], bounds[2 + b], wt[k])
     for k in range(m):
@@ -189,7 +185,7 @@ def _correct(mass, force, phi, phi_q, bounds, heads, ee_ptr, ee_col, dense, hf, 
     """One Newton correction in place (see ``integrators._newton_correction``): the residual
     M acc + Phi_q^T lam - F on M's blocks, each block's first ``heads[b]`` rows and columns dense, the rest
     (a chain's elastic-elastic block: the link's constant mass matrix) on its non-zeros ``ee_ptr``,
-    ``ee_col``. out = [max |dq|, max |d lambda|, max |Phi| before it]; returns False if not finite."""
+    ``ee_col``; Phi_q^T lam on the blocks ``touch`` each row of Phi_q may be non-zero in. out = [max |dq|, max |d lambda|, max |Phi| before it]; returns False if not finite."""
     n, m = mass.shape[0], phi.shape[0]
     for b in range(bounds[0]):
         s, e = bounds[1 + b], bounds[2 + b]
@@ -209,8 +205,10 @@ def _correct(mass, force, phi, phi_q, bounds, heads, ee_ptr, ee_col, dense, hf, 
             sol[i] = r - force[i]
     for k in range(m):
         lk = lam[k]
-        for j in range(n):
-            sol[j] += phi_q[k, j] * lk
+        for b in range(bounds[0]):
+            if touch[k, b]:
+                for j in range(bounds[1 + b], bounds[2 + b]):
+                    sol[j] += phi_q[k, j] * lk
     for i in range(n):
         sol[i] = -sol[i] / beta_p
     phi_err = 0.0
@@ -444,6 +442,12 @@ class Stepper:
         self._tk, self._tc = np.zeros((n, n)), np.zeros((n, n))
         self._hf, self._hw, self._hprev = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
         self._touch, self._wt, self._sf = np.zeros((m, nb), dtype=np.bool_), np.zeros((m, n)), np.zeros((m, m))
+        # the blocks each row of Phi_q can be non-zero in (the kernel writes no others, system._evaluate_kernel):
+        # a chain's closure rows its chain and the platform, a drive row its chain
+        nk = model.n_closure
+        self._touch[np.arange(nk), np.arange(nk) // CLOSURE_PER_CHAIN] = True
+        self._touch[:nk, nb - 1] = True
+        self._touch[nk + np.arange(m - nk), np.arange(m - nk)] = True
         self._lu, self._piv = np.zeros((n + m, n + m)), np.zeros(n + m, dtype=np.int64)
         self._u_ptr, self._u_col = np.zeros(n + 1, dtype=np.int64), np.zeros(n * n, dtype=np.int64)
         # M's blocks: a chain's rigid coordinates dense, its elastic-elastic block the link's constant mass

@@ -34,6 +34,7 @@ eta: the energy is evaluated exactly on the subspace (a Ritz approximation of th
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -171,7 +172,7 @@ class GeometricStiffening:
         return cls(np.ascontiguousarray(rows @ basis), mesh.n_elements, 2 * GAUSS_POINTS,
                    sec.elastic_modulus_Pa * sec.area_m2, le)
 
-    @property
+    @functools.cached_property
     def row_nonzeros(self) -> np.ndarray:
         """Each strain row's non-zero columns (rows x (1 + w), int): [count, columns...], the rest 0 (an
         element's rows touch its own DOFs only: its slopes 4 of them, its mean strain 2).

@@ -467,8 +467,8 @@ def test_the_step_loop_keeps_the_stored_elastic_factors():
 
 def test_non_symmetric_matrix_falls_back_to_the_dense_lu(prescribed):
     """A skew damping (a gyroscopic-like C_t) makes H non-symmetric: the structured factorisation refuses it
-    and the dense LU (with row exchanges) solves the KKT system; a zero matrix and redundant constraint rows
-    are singular."""
+    and the dense LU (with row exchanges) solves the KKT system; a zero matrix and a constraint row on no
+    coordinate are singular."""
     run, s0 = prescribed
     model = run.model
     stepper = Stepper(model, H, drive_angles=run.drive.table[:, 0, :])

@@ -38,7 +38,8 @@ from .errors import SimulationError
 from .integrators import (_FAST, _SYMMETRY_TOL, GeneralizedAlphaParameters, IntegratorState, _cholesky_block,
                           _backward_block, _forward_block, _lu_factor, _lu_solve, _rcholesky_block,
                           _uinv_block)
-from .system import _evaluate_kernel, axial_forces_kernel, axial_forces_moved, tangent_stiffness_damping_kernel
+from .system import (CLOSURE_PER_CHAIN, _evaluate_kernel, axial_forces_kernel, axial_forces_moved,
+                     tangent_stiffness_damping_kernel)
 
 #: an iteration on reused factors that shrinks the correction by less than this triggers a refactorisation
 RATE_MAX = 0.25
@@ -56,7 +57,8 @@ _OK, _NONFINITE, _NO_CONVERGENCE, _SINGULAR = 0, 1, 2, 3
 @njit(cache=True, fastmath=_FAST)
 def _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, have_prev, touch, wt, sf, u_ptr, u_col):
     """Factorise [H, Phi_q^T; Phi_q, 0] on H's diagonal blocks ``bounds`` (see ``_factor_structured``, of
-    which this is the version with known blocks: nothing outside them is read). The column indices of each
+    which this is the version with known blocks: nothing outside them is read; ``touch[k, b]``: row k of Phi_q
+    may be non-zero in block b, :meth:`Stepper.__init__`). The column indices of each
     row's off-diagonal non-zeros of U go to ``u_col[u_ptr[i]:u_ptr[i + 1]]`` (U's elastic rows are banded:
     factorising from the last column back creates no fill-in there). False if H is not symmetric (to
     _SYMMETRY_TOL) or a factor is not positive definite."""
@@ -109,11 +111,6 @@ def _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, have_pr
         for j in range(phi_q.shape[1]):
             wt[k, j] = phi_q[k, j]
         for b in range(nb):
-            touch[k, b] = False
-            for j in range(bounds[1 + b], bounds[2 + b]):
-                if phi_q[k, j] != 0.0:
-                    touch[k, b] = True
-                    break
             if touch[k, b]:
                 _uinv_block(hf, bounds[1 + b], bounds[2 + b], wt[k])
     for k in range(m):
@@ -186,7 +183,7 @@ def _correct(mass, force, phi, phi_q, bounds, heads, ee_ptr, ee_col, dense, hf, 
     """One Newton correction in place (see ``integrators._newton_correction``): the residual
     M acc + Phi_q^T lam - F on M's blocks, each block's first ``heads[b]`` rows and columns dense, the rest
     (a chain's elastic-elastic block: the link's constant mass matrix) on its non-zeros ``ee_ptr``,
-    ``ee_col``. out = [max |dq|, max |d lambda|, max |Phi| before it]; returns False if not finite."""
+    ``ee_col``; Phi_q^T lam on the blocks ``touch`` each row of Phi_q may be non-zero in. out = [max |dq|, max |d lambda|, max |Phi| before it]; returns False if not finite."""
     n, m = mass.shape[0], phi.shape[0]
     for b in range(bounds[0]):
         s, e = bounds[1 + b], bounds[2 + b]
@@ -206,8 +203,10 @@ def _correct(mass, force, phi, phi_q, bounds, heads, ee_ptr, ee_col, dense, hf, 
             sol[i] = r - force[i]
     for k in range(m):
         lk = lam[k]
-        for j in range(n):
-            sol[j] += phi_q[k, j] * lk
+        for b in range(bounds[0]):
+            if touch[k, b]:
+                for j in range(bounds[1 + b], bounds[2 + b]):
+                    sol[j] += phi_q[k, j] * lk
     for i in range(n):
         sol[i] = -sol[i] / beta_p
     phi_err = 0.0
@@ -263,7 +262,7 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
     ``refresh_tol`` (N) refactorises (``axial_now``: scratch). Without geometric stiffening the links have no
     such elements (3 x 0): nothing to compute or compare. The state is updated after each converged step only.
     """
-    geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par = kd
+    geo, rods, pair_ptr, pair_col, pair_val, gs_nz, m_ee, kc_ptr, kc_col, kc_val, evecs, par = kd
     h, alpha_m, alpha_f, gamma, beta, beta_p, gamma_p = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6]
     c_c, c_k = gamma_p / beta_p, 1.0 / beta_p
     n, m = q.shape[0], lam.shape[0]
@@ -281,7 +280,7 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
         for i in range(m):
             lam1[i] = lam[i]
         if flags[0] == 1:  # the geometric stiffness of the factors still close to K_g(q1)?
-            axial_forces_kernel(evecs, par, q1, n_chain, axial_now)
+            axial_forces_kernel(evecs, gs_nz, par, q1, n_chain, axial_now)
             if axial_forces_moved(axial_now, axial, refresh_tol):
                 flags[0] = 0
         converged = False
@@ -290,14 +289,14 @@ def _advance(kd, drive, drive_index, k_first, tau_tab, n_steps, coef, tol, max_i
         dq_prev = dl_prev = np.inf
         theta, theta_l = theta_last, theta_l_last  # the last step's contractions: first estimates of this one's
         for it in range(max_iter):
-            _evaluate_kernel(geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
+            _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_nz, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
                              q1, v1, tau, True, True, mass, force, phi, phi_q, scalars)
             if drive.shape[0] > 0:  # the prescribed drives' rows, after the closure's
                 for i in range(drive_index.shape[0]):
                     phi[m - drive_index.shape[0] + i] = q1[drive_index[i]] - drive[k_first + k + 1, i]
             if flags[0] == 0:
-                tangent_stiffness_damping_kernel(kc_ptr, kc_col, kc_val, evecs, par, q1, v1, tk, tc)
-                axial_forces_kernel(evecs, par, q1, n_chain, axial)
+                tangent_stiffness_damping_kernel(kc_ptr, kc_col, kc_val, evecs, gs_nz, par, q1, v1, tk, tc)
+                axial_forces_kernel(evecs, gs_nz, par, q1, n_chain, axial)
                 counters[1] += 1
                 ok = _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, flags[2] == 1,
                                     touch, wt, sf, u_ptr, u_col)
@@ -370,12 +369,12 @@ def advance_held(args, k_first, tau_tab, n_steps):
 def constraint_errors(kd, qs, out):
     """out[k] = max |Phi(qs[k])| (m, rad) of the closure, for each row of ``qs`` (the kernel's constraint
     pass only)."""
-    geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par = kd
+    geo, rods, pair_ptr, pair_col, pair_val, gs_nz, m_ee, kc_ptr, kc_col, kc_val, evecs, par = kd
     n = qs.shape[1]
     phi, phi_q = np.zeros(12), np.zeros((12, n))
     dummy_m, dummy_f, scalars, tau = np.zeros((0, 0)), np.zeros(0), np.zeros(1), np.zeros(3)
     for k in range(qs.shape[0]):
-        _evaluate_kernel(geo, rods, pts, nz_ptr, nz_rc, nz_val, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
+        _evaluate_kernel(geo, rods, pair_ptr, pair_col, pair_val, gs_nz, m_ee, kc_ptr, kc_col, kc_val, evecs, par,
                          qs[k], qs[k], tau, False, True, dummy_m, dummy_f, phi, phi_q, scalars)
         out[k] = _max_abs(phi)
 
@@ -464,6 +463,12 @@ class Stepper:
         self._tk, self._tc = np.zeros((n, n)), np.zeros((n, n))
         self._hf, self._hw, self._hprev = np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n))
         self._touch, self._wt, self._sf = np.zeros((m, nb), dtype=np.bool_), np.zeros((m, n)), np.zeros((m, m))
+        # the blocks each row of Phi_q can be non-zero in (the kernel writes no others, system._evaluate_kernel):
+        # a chain's closure rows its chain and the platform, a drive row its chain
+        nk = model.n_closure
+        self._touch[np.arange(nk), np.arange(nk) // CLOSURE_PER_CHAIN] = True
+        self._touch[:nk, nb - 1] = True
+        self._touch[nk + np.arange(m - nk), np.arange(m - nk)] = True
         self._lu, self._piv = np.zeros((n + m, n + m)), np.zeros(n + m, dtype=np.int64)
         self._u_ptr, self._u_col = np.zeros(n + 1, dtype=np.int64), np.zeros(n * n, dtype=np.int64)
         # M's blocks: a chain's rigid coordinates dense, its elastic-elastic block the link's constant mass

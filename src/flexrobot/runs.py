@@ -734,14 +734,15 @@ def vibration_blocks(run: "Run", needs, memory=None, params=None) -> dict:
     """The vibration and payload blocks a registry row needs (:mod:`flexrobot.control.asmnn_plus`), built from the
     nominal robot: ``regressor`` (the payload regressor along the reference), ``compensation`` (the quasi-static
     deflection compensation along the trajectory, cached), ``damping_gain`` (the strain-rate feedback designed
-    on the nominal robot linearised at the trajectory's start, cached).
+    on the nominal robot linearised at the trajectory's start, cached), ``friction`` (the drives' friction identified
+    on the network's pretraining recording, :func:`identified_friction`, cached).
 
     Parameters
     ----------
     run : Run
         The built case (its reference, scenario and configuration).
     needs : tuple of str
-        The registry row's needs ("payload", "deflection", "damping").
+        The registry row's needs ("payload", "deflection", "damping", "friction").
     memory : joblib.Memory, optional
         Cache of the compensation and the damping design.
     params : dict, optional
@@ -762,6 +763,10 @@ def vibration_blocks(run: "Run", needs, memory=None, params=None) -> dict:
         out["regressor"] = Tau0Table(run.reference, PayloadRegressor(nominal, run.kinematics))
     if "deflection" in needs:
         out["compensation"] = _cached(memory, deflection_compensation)(nominal, run.reference.trajectory, run.spec.t_end_s)
+    if "friction" in needs:
+        measurement = (params or {}).get("measurement", "fused")
+        identify = identified_friction if memory is None else memory.cache(identified_friction, ignore=["memory"])
+        out["friction"] = identify(run.spec.pretraining_spec(), measurement, memory=memory)
     if "damping" in needs:
         sensors = run.scenario.sensors
         out["damping_gain"] = _cached(memory, strain_damping_gain)(nominal, tuple(run.trajectory.position(0.0)),
@@ -769,6 +774,38 @@ def vibration_blocks(run: "Run", needs, memory=None, params=None) -> dict:
                                                                    sensors.strain_filter_hz,
                                                                    servo_rate_split(params or {}))
     return out
+
+
+def identified_friction(spec: "RunSpec", measurement: str, memory=None):
+    """The drives' friction identified on the pretraining recording of ``spec`` (:func:`record_training_run`, read
+    from ``memory`` if the network's pretraining recorded it): the recording's targets (the torque the nominal model
+    misses over each hold interval) against the training trajectory's drive rates and accelerations at the
+    intervals' middles (:func:`~flexrobot.control.friction.identify_drive_friction`).
+
+    Parameters
+    ----------
+    spec : RunSpec
+        The pretraining case (:meth:`RunSpec.pretraining_spec`: the unloaded robot, the training trajectory).
+    measurement : str
+        The measurement of the controller (the recording's key, as the network's).
+    memory : joblib.Memory, optional
+        The cache of the recordings.
+
+    Examples
+    --------
+    A call records :data:`T_RECORD_S` of the robot if the cache does not hold it (too long for an example):
+
+    >>> identified_friction  # doctest: +ELLIPSIS
+    <function identified_friction at ...>
+    """
+    from .control.friction import identify_drive_friction
+
+    recording = _cached(memory, record_training_run)(spec, measurement)
+    t_s = np.asarray(recording["t_s"], dtype=float)
+    reference = Reference(Kinematics(spec.robot()), training_trajectory())
+    middle = t_s + 0.5 / spec.control_rate_hz
+    motion = np.array([reference.joint(t)[1:] for t in middle])  # (N, 2, 3): rates, accelerations
+    return identify_drive_friction(motion[:, 0], motion[:, 1], recording["targets"])
 
 
 def deflection_compensation(nominal_config, trajectory, t_end_s: float):

@@ -1,6 +1,6 @@
 """ASMNN plus the vibration and payload blocks: payload identification, deflection compensation, active damping.
 
-    tau = tau_0(t) + m_hat Y_d(t) + tau_f + tau_d + tau_damp
+    tau = tau_0(t) + m_hat Y_d(t) + tau_f + tau_d + tau_damp (+ tau_fr)
 
 * tau_0 + m_hat Y_d: the nominal feedforward (Eq. 12) of the model without the payload plus the identified
   payload's torques along the reference (:mod:`~flexrobot.control.payload_id`; Y_d from a table of the
@@ -16,7 +16,8 @@
 
 Optionally (``asmnn-plus-split``) the error rate that tau_f and tau_d read is split in frequency (:meth:`ASMNNPlus.split_rate`):
 the full rate below f_s, boosted with the identified payload's inertia, a share beta above, so that the encoders' noise
-reaches the links' higher modes through half the rate gain.
+reaches the links' higher modes through half the rate gain; and (``asmnn-plus-friction``) the drives' friction,
+identified on the pretraining recording, is fed forward at the reference's rate (tau_fr, :mod:`.friction`).
 
 The estimator's tracking term uses the controller's own s (the Slotine-Li composite law); its prediction
 model is the nominal model plus the network (the torque held minus tau_d: the network stands for what the
@@ -130,6 +131,9 @@ class ASMNNPlus(ASMNN):
         beta in (0, 1]: the share of the error rate above f_s (``asmnn-plus-split``: :data:`PLUS_SPLIT_HIGH`).
     rate_split_low : float
         alpha > 0: the share below f_s (1: the sensors' rate; > 1 boosts the damping of the payload's low mode).
+    friction : DriveFriction, optional
+        The drives' friction identified on the pretraining recording, fed forward at the reference's drive rate
+        (:meth:`friction_feedforward`, :mod:`~flexrobot.control.friction`; ``asmnn-plus-friction``); None: none.
     payload_boost_max : float
         >= 1: alpha is further multiplied by min(this, sqrt(tr(M0 + m_hat M_p) / tr M0)) (:meth:`low_share`): the
         boost grows with the identified payload's inertia (the payload mode's damping ratio falls as
@@ -175,7 +179,7 @@ class ASMNNPlus(ASMNN):
                  rate_observer_order: int = 3, compensation_ramp_s: float = PLUS_COMPENSATION_RAMP_S,
                  rate_split_hz=None, rate_split_high: float = 1.0,
                  rate_split_low: float = 1.0, payload_boost_max: float = 1.0,
-                 **asmnn_kwargs):
+                 friction=None, **asmnn_kwargs):
         super().__init__(reference, model, boundary_layer_rad_s=boundary_layer_rad_s, **asmnn_kwargs)
         self.observer = None if rate_observer_hz is None else DriveRateObserver(
             rate_observer_hz, 1.0 / self.control_rate_hz, int(rate_observer_order))
@@ -200,6 +204,7 @@ class ASMNNPlus(ASMNN):
         if not (np.isfinite(payload_boost_max) and payload_boost_max >= 1.0):
             raise FlexrobotError(f"asmnn-plus: payload_boost_max = {payload_boost_max!r}: must be >= 1")
         self.payload_boost_max = float(payload_boost_max)
+        self.friction = friction
         self.reset()
 
     def payload_kg(self) -> float:
@@ -404,11 +409,42 @@ class ASMNNPlus(ASMNN):
             tau = tau + m * self.regressor(t_s)
         if self.damping is not None:
             tau = tau + self.damping.torque(measurement)
-        self._tau_held, self._tau_d_held = tau.copy(), self._tau_d.copy()
+        tau_fr = self.friction_feedforward(t_s)
+        tau = tau + tau_fr
+        # the friction feedforward is model (the estimator's prediction explains it), as the network's tau_d
+        self._tau_held, self._tau_d_held = tau.copy(), self._tau_d + tau_fr
         if self.observer is not None:
             self._acceleration = self.model_acceleration(t_s, tau, m)
         self.payload_log.append(m)
         return tau
+
+    def friction_feedforward(self, t_s: float) -> np.ndarray:
+        """tau_fr (3,), N m: the identified drive friction at the reference's drive rate
+        (:class:`~flexrobot.control.friction.DriveFriction`; zero without one).
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> from flexrobot.control.friction import DriveFriction
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> plus = ASMNNPlus(reference, RigidModel(default_config()), friction=DriveFriction((0.3,) * 3, (0.0,) * 3, 0.01))
+        >>> rate = reference.joint(1.0)[1]
+        >>> bool(np.allclose(plus.friction_feedforward(1.0), 0.3 * np.tanh(rate / 0.01)))   # N m
+        True
+        """
+        if self.friction is None:
+            return np.zeros(3)
+        return self.friction.torque(self.base_reference.joint(t_s)[1])
 
     def low_share(self, t_s: float) -> float:
         """alpha now: ``rate_split_low`` times min(``payload_boost_max``, sqrt(tr(M0 + m_hat M_p) / tr M0)) (M0, M_p at

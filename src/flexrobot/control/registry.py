@@ -9,7 +9,8 @@ run, and the measurement it uses by default (docs/control.md):
 * ``"tuning"``: PID gains selected by closed-loop runs on the tuning trajectory;
 * ``"payload"``: the payload regressor along the reference (``regressor=``, for the identification);
 * ``"deflection"``: the quasi-static deflection compensation along the trajectory (``compensation=``);
-* ``"damping"``: the strain-rate feedback gain designed on the linearised robot (``damping_gain=``).
+* ``"damping"``: the strain-rate feedback gain designed on the linearised robot (``damping_gain=``);
+* ``"friction"``: the drives' friction identified on the pretraining recording (``friction=``).
 
 Examples
 --------
@@ -36,7 +37,7 @@ from .pid import PAPER_PID, PIDController
 from .sliding_mode import DEFAULT_BOUNDARY_LAYER_RAD_S, SlidingModeController
 
 #: What a controller may need before it runs (see the module docstring).
-NEEDS = ("nominal", "tau0", "pretraining", "tuning", "payload", "deflection", "damping")
+NEEDS = ("nominal", "tau0", "pretraining", "tuning", "payload", "deflection", "damping", "friction")
 
 _PAPER_GAINS = {"kp_Nm_rad": PAPER_PID["kp"], "ki_Nm_rad_s": PAPER_PID["ki"], "kd_Nm_s_rad": PAPER_PID["kd"]}
 
@@ -87,6 +88,7 @@ class ControllerSpec:
 
 _MODEL = ("nominal", "tau0")
 _PLUS = _MODEL + ("pretraining", "payload", "deflection", "damping")
+_SPLIT = {"rate_split_hz": PLUS_SPLIT_HZ, "rate_split_high": PLUS_SPLIT_HIGH, "payload_boost_max": PLUS_SPLIT_BOOST_MAX}
 
 #: name -> ControllerSpec: the only list of controller names.
 CONTROLLERS = {
@@ -128,9 +130,12 @@ CONTROLLERS = {
     "asmnn-plus-split": ControllerSpec(ASMNNPlus, "asmnn-plus with the error rate split (the full rate below 30 Hz, "
                                        "boosted with the identified payload, half above) and without the strain-rate "
                                        "damping (unstable together)",
-                                       fixed={"rate_split_hz": PLUS_SPLIT_HZ, "rate_split_high": PLUS_SPLIT_HIGH,
-                                              "payload_boost_max": PLUS_SPLIT_BOOST_MAX},
+                                       fixed=_SPLIT,
                                        needs=tuple(n for n in _PLUS if n != "damping"), kind="controller"),
+    "asmnn-plus-friction": ControllerSpec(ASMNNPlus, "asmnn-plus-split with the drives' friction (identified on the "
+                                          "pretraining recording) fed forward at the reference's rate",
+                                          fixed=_SPLIT, needs=tuple(n for n in _PLUS if n != "damping") + ("friction",),
+                                          kind="controller"),
     "asmnn-plus-shaped": ControllerSpec(ASMNNPlus, "asmnn-plus with a ZV shaper of the reference at the first mode",
                                         fixed={"input_shaper": "zv"}, needs=_PLUS, kind="ablation"),
     "smc-id": ControllerSpec(ASMNNPlus, "sliding mode + payload identification alone", fixed={"use_network": False},
@@ -228,7 +233,8 @@ def make_controller(name: str, reference, model=None, tau0=None, weights=None, t
             raise FlexrobotError(f"controller '{name}' needs pretrained weights= (n_hidden x 3); "
                                  f"a run (flexrobot.runs) pretrains them, or use asmnn-no-pretrain")
         kwargs["weights"] = weights
-    for need, key in (("payload", "regressor"), ("deflection", "compensation"), ("damping", "damping_gain")):
+    for need, key in (("payload", "regressor"), ("deflection", "compensation"), ("damping", "damping_gain"),
+                      ("friction", "friction")):
         if need in spec.needs and kwargs.get(key) is None:
             raise FlexrobotError(f"controller '{name}' needs {key}=; a run (flexrobot.runs) builds it")
     if "tuning" in spec.needs:

@@ -114,3 +114,29 @@ def test_the_low_frequency_boost_follows_the_identified_payload_s_inertia():
     expected = np.sqrt(np.trace(loaded) / np.trace(empty))
     assert 1.0 < expected < 1.5
     assert share(k * cfg.total_link_mass_kg) == pytest.approx(expected, rel=1e-3)
+
+
+def test_soft_row_adds_the_identified_friction_at_the_reference_rate():
+    """asmnn-plus-soft: the split's servo, softer gains, the friction need; on track with zero weights and no payload
+    its torque is tau_0 plus F_c tanh(theta_d_dot / v_s) + b theta_d_dot at the reference's rate."""
+    from flexrobot.config import default_config
+    from flexrobot.control import Reference
+    from flexrobot.control.asmnn_plus import ASMNNPlus, PLUS_SOFT_K2_1_S
+    from flexrobot.control.friction import DriveFriction
+    from flexrobot.inverse_dynamics import RigidModel
+    from flexrobot.kinematics import Kinematics
+    from flexrobot.sensors import Measurement
+    from flexrobot.trajectories import paper_circle
+
+    row = CONTROLLERS["asmnn-plus-soft"]
+    assert "friction" in row.needs and "damping" not in row.needs and row.kind == "controller"
+    assert row.fixed["k2_1_s"] == PLUS_SOFT_K2_1_S < 95.0 and row.fixed["rate_split_hz"] == 30.0
+    reference = Reference(Kinematics(default_config()), paper_circle())
+    friction = DriveFriction((0.25, 0.27, 0.29), (0.57, 0.55, 0.51), 0.01)
+    plus = ASMNNPlus(reference, RigidModel(default_config()), friction=friction)
+    t = 1.0
+    theta, theta_dot, _ = reference.joint(t)
+    on_track = Measurement(t, theta, theta_dot, error_rad=np.zeros(3), error_dot_rad_s=np.zeros(3))
+    expected = plus.tau0(t) + np.array(friction.coulomb_Nm) * np.tanh(theta_dot / 0.01) + np.array(
+        friction.viscous_Nm_s_rad) * theta_dot
+    np.testing.assert_allclose(plus.torque(t, on_track), expected, atol=1e-12)

@@ -16,7 +16,7 @@
 
 Optionally (``asmnn-plus-split``) the error rate that tau_f and tau_d read is split in frequency (:meth:`ASMNNPlus.split_rate`):
 the full rate below f_s, boosted with the identified payload's inertia, a share beta above, so that the encoders' noise
-reaches the links' higher modes through half the rate gain; and (``asmnn-plus-friction``) the drives' friction,
+reaches the links' higher modes through half the rate gain; and (``asmnn-plus-soft``) the drives' friction,
 identified on the pretraining recording, is fed forward at the reference's rate (tau_fr, :mod:`.friction`).
 
 The estimator's tracking term uses the controller's own s (the Slotine-Li composite law); its prediction
@@ -68,6 +68,21 @@ PLUS_SPLIT_HIGH = 0.5
 #: rings with a fixed 1.5: max Y 1.43 mm at k = 0; the loaded one gains: platform 1.19 / 1.13 um at k = 3 / 5
 #: against 1.57 / 2.16 without, measured on the paper circle, pi s, docs/control.md).
 PLUS_SPLIT_BOOST_MAX = 1.5
+
+#: ``asmnn-plus-soft``: with the drives' friction fed forward (:mod:`.friction`) the feedback no longer has to absorb
+#: the Coulomb steps at the reversals, and a softer sliding loop feeds less of the encoders' noise into the torque:
+#: a boundary layer of 0.5 rad/s (in-layer gain k1/phi 6 1/s instead of 20) and k2 = 70 1/s instead of 95 (rate gain
+#: M0 (c + k2 + k1/phi) about 0.82 of the split's). Measured on the paper circle (pi s, k = 0 / 3 / 5, tips / platform
+#: in um; docs/control.md, "Fifth round"): with the split's gains 3.28 / 4.34 / 4.43 and 1.07 / 0.42 / 0.30; with these
+#: 2.61 / 3.43 / 3.54 and 0.94 / 0.36 / 0.29; softer (k2 = 50, or c = 70) lowers both further but raises the circle's
+#: start error in Y at k = 0 above the ASMNN's (0.885 / 0.884 against 0.840 mm).
+PLUS_SOFT_BOUNDARY_LAYER_RAD_S = 0.5
+PLUS_SOFT_K2_1_S = 70.0
+#: The compensation's ramp of ``asmnn-plus-soft`` (s): with 0.5 s the softer loop lifts the unloaded platform 0.016 mm
+#: above P_d in Z at 0.3 s, beyond its initial sag (0.0142 mm, the ASMNN's max); 0.75 s and 1 s keep it below, and
+#: 0.75 s ends before the RMS interval t >= 1 s (measured, k = 0; at k = 3 / 5 the maxima are unchanged or lower).
+PLUS_SOFT_RAMP_S = 0.75
+
 
 def servo_rate_split(params: dict):
     """(f_s Hz, beta, alpha) of the rate split that an ASMNNPlus built with ``params`` runs, or None (for the design of
@@ -133,7 +148,7 @@ class ASMNNPlus(ASMNN):
         alpha > 0: the share below f_s (1: the sensors' rate; > 1 boosts the damping of the payload's low mode).
     friction : DriveFriction, optional
         The drives' friction identified on the pretraining recording, fed forward at the reference's drive rate
-        (:meth:`friction_feedforward`, :mod:`~flexrobot.control.friction`; ``asmnn-plus-friction``); None: none.
+        (:meth:`friction_feedforward`, :mod:`~flexrobot.control.friction`; ``asmnn-plus-soft``); None: none.
     payload_boost_max : float
         >= 1: alpha is further multiplied by min(this, sqrt(tr(M0 + m_hat M_p) / tr M0)) (:meth:`low_share`): the
         boost grows with the identified payload's inertia (the payload mode's damping ratio falls as

@@ -1,4 +1,4 @@
-"""Drive friction identified offline and fed forward at the reference's rate (``asmnn-plus-friction``).
+"""Drive friction identified offline and fed forward at the reference's rate (``asmnn-plus-soft``).
 
 The nominal model has no friction (:class:`flexrobot.runs.Scenario`); the plant's drives have a viscous and a
 smoothed Coulomb term. The Coulomb torque flips by 2 F_c each time a drive's rate changes sign (each drive twice
@@ -74,12 +74,12 @@ class DriveFriction:
             raise FlexrobotError(f"drive friction: smoothing_rad_s = {self.smoothing_rad_s!r}: must be finite and > 0")
 
     def torque(self, rate_rad_s) -> np.ndarray:
-        """The friction torques (3,), N m, at the drive rates ``rate_rad_s`` (rad/s).
+        """The friction torques (..., 3), N m, at the drive rates ``rate_rad_s`` (rad/s).
 
         Parameters
         ----------
-        rate_rad_s : array_like (3,)
-            Drive rates (rad/s).
+        rate_rad_s : array_like (..., 3)
+            Drive rates (rad/s), the drives along the last axis.
 
         Examples
         --------
@@ -119,7 +119,7 @@ def identify_drive_friction(rate_rad_s, acceleration_rad_s2, residual_Nm,
     >>> t = np.linspace(0.0, 6.0, 3001)
     >>> rate = np.column_stack([np.sin(t), np.cos(1.3 * t), np.sin(0.7 * t + 1.0)])
     >>> true = DriveFriction((0.3, 0.2, 0.4), (0.5, 0.1, 0.0), 0.01)
-    >>> fit = identify_drive_friction(rate, np.gradient(rate, t, axis=0), true.torque(rate.T).T + 2.0)
+    >>> fit = identify_drive_friction(rate, np.gradient(rate, t, axis=0), true.torque(rate) + 2.0)
     >>> np.round(fit.coulomb_Nm, 6), fit.smoothing_rad_s
     (array([0.3, 0.2, 0.4]), 0.01)
     """

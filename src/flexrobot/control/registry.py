@@ -29,7 +29,8 @@ from types import MappingProxyType
 
 from ..errors import FlexrobotError
 from .asmnn import ASMNN
-from .asmnn_plus import PLUS_SPLIT_BOOST_MAX, PLUS_SPLIT_HIGH, PLUS_SPLIT_HZ, ASMNNPlus
+from .asmnn_plus import (PLUS_SOFT_BOUNDARY_LAYER_RAD_S, PLUS_SOFT_K2_1_S, PLUS_SOFT_RAMP_S, PLUS_SPLIT_BOOST_MAX,
+                         PLUS_SPLIT_HIGH, PLUS_SPLIT_HZ, ASMNNPlus)
 from .base import check_rate
 from .ctc import ComputedTorqueController
 from .feedforward import FeedforwardController
@@ -132,10 +133,12 @@ CONTROLLERS = {
                                        "damping (unstable together)",
                                        fixed=_SPLIT,
                                        needs=tuple(n for n in _PLUS if n != "damping"), kind="controller"),
-    "asmnn-plus-friction": ControllerSpec(ASMNNPlus, "asmnn-plus-split with the drives' friction (identified on the "
-                                          "pretraining recording) fed forward at the reference's rate",
-                                          fixed=_SPLIT, needs=tuple(n for n in _PLUS if n != "damping") + ("friction",),
-                                          kind="controller"),
+    "asmnn-plus-soft": ControllerSpec(ASMNNPlus, "asmnn-plus-split with the drives' friction (identified on the "
+                                      "pretraining recording) fed forward at the reference's rate and a softer sliding "
+                                      "loop (boundary layer 0.5 rad/s, k2 = 70 1/s)",
+                                      fixed={**_SPLIT, "boundary_layer_rad_s": PLUS_SOFT_BOUNDARY_LAYER_RAD_S,
+                                             "k2_1_s": PLUS_SOFT_K2_1_S, "compensation_ramp_s": PLUS_SOFT_RAMP_S},
+                                      needs=tuple(n for n in _PLUS if n != "damping") + ("friction",), kind="controller"),
     "asmnn-plus-shaped": ControllerSpec(ASMNNPlus, "asmnn-plus with a ZV shaper of the reference at the first mode",
                                         fixed={"input_shaper": "zv"}, needs=_PLUS, kind="ablation"),
     "smc-id": ControllerSpec(ASMNNPlus, "sliding mode + payload identification alone", fixed={"use_network": False},

@@ -45,7 +45,7 @@ REFERENCES = (("asmnn (pretrained at the load)", "asmnn", {"pretraining_load": N
 PICK_AND_PLACE = Path(__file__).resolve().parents[3] / "examples" / "trajectories" / "pick_and_place.csv"
 PICK_LOAD = 4.0
 #: The rows held against the issue's targets (each also on the pick-and-place file).
-CANDIDATES = ("asmnn-plus", "asmnn-plus-split")
+CANDIDATES = ("asmnn-plus", "asmnn-plus-split", "asmnn-plus-soft")
 
 #: The payload estimate is "settled" within 5 % of its final value or this (kg), whichever is larger.
 SETTLE_BAND_KG = 0.5
@@ -211,7 +211,10 @@ def targets_section(out, runs: ControlRuns) -> str:
              "noise). Residual vibration: the platform error and the tip deflections minus their 0.1 s moving "
              "average, RMS, t ≥ 1 s. Today's ASMNN: the ASMNN pretrained at the test load. `asmnn-plus-split`: "
              "`asmnn-plus` with the error rate split at 30 Hz (half of it above, the full rate below boosted with the "
-             "identified payload) and no strain-rate damping.", ""] + header
+             "identified payload) and no strain-rate damping. `asmnn-plus-soft`: `asmnn-plus-split` with the drives' "
+             "friction (Coulomb and viscous, identified on the network's pretraining recording, the training "
+             "trajectory) fed forward at the reference's drive rate, and a softer sliding loop (boundary layer 0.5 rad/s, "
+             "k2 = 70 1/s, the compensation ramped in over 0.75 s).", ""] + header
     rows = {}
     for k in runs.settings.loads:
         for label, name, fields in REFERENCES:
@@ -260,7 +263,10 @@ def targets_section(out, runs: ControlRuns) -> str:
               "combine with it (every combination went unstable). The platform's residual vibration is not noise: it is "
               "the drives' Coulomb friction reversing (each drive twice per revolution), which rings the payload's "
               "low mode on the servo (5–10 Hz); the payload-scheduled boost damps that mode when loaded "
-              "(docs/control.md)."]
+              "(docs/control.md). `asmnn-plus-soft` cancels that step with the identified friction at the "
+              "reference's rate (known sign, in advance); what is left of both residual vibrations is then the "
+              "encoders' noise (without it, with the split's gains: tips 0.29 / 0.74 µm, platform 0.29 / 0.25 µm at "
+              "k = 0 / 3), which its softer loop feeds less into the torque."]
     fig, ax = subplots(1, 1, figsize=(8, 4))
     for k in runs.settings.loads:
         r = runs.run("asmnn-plus", k)
@@ -283,14 +289,14 @@ def targets_section(out, runs: ControlRuns) -> str:
 
 #: The with / without curves of the tip-deflection figures: (label, registry name, RunSpec fields, line style).
 WITH_WITHOUT = (("today's ASMNN (pretrained at the load)", "asmnn", {"pretraining_load": None}, "--"),
-                ("asmnn-plus without the damping", "asmnn-plus-no-damping", {}, ":"),
                 ("asmnn-plus", "asmnn-plus", {}, "-"),
-                ("asmnn-plus-split", "asmnn-plus-split", {}, "-."))
+                ("asmnn-plus-split", "asmnn-plus-split", {}, "-."),
+                ("asmnn-plus-soft", "asmnn-plus-soft", {}, ":"))
 
 
 def tip_section(out, runs: ControlRuns) -> str:
     """Markdown and figures: each driven link's tip deflection per global axis (paper Figs. 17-19 layout), today's
-    ASMNN against ``asmnn-plus`` without and with its damping, at k = 0, 3, 5.
+    ASMNN against ``asmnn-plus``, ``asmnn-plus-split`` and ``asmnn-plus-soft`` (:data:`WITH_WITHOUT`), at k = 0, 3, 5.
 
     Parameters
     ----------

@@ -804,6 +804,7 @@ def identified_friction(spec: "RunSpec", measurement: str, memory=None):
     t_s = np.asarray(recording["t_s"], dtype=float)
     reference = Reference(Kinematics(spec.robot()), training_trajectory())
     middle = t_s + 0.5 / spec.control_rate_hz
+    reference.tabulate(middle)
     motion = np.array([reference.joint(t)[1:] for t in middle])  # (N, 2, 3): rates, accelerations
     return identify_drive_friction(motion[:, 0], motion[:, 1], recording["targets"])
 

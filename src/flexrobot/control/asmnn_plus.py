@@ -533,8 +533,8 @@ class ASMNNPlus(ASMNN):
         return replace(measurement, error_dot_rad_s=new, theta1_dot_rad_s=measurement.theta1_dot_rad_s + new - rate)
 
     def model_acceleration(self, t_s: float, tau, payload_kg: float) -> np.ndarray:
-        """The drive accelerations (3,), rad/s^2, that the model (nominal + m_hat, the network's tau_d) predicts
-        under the torque ``tau``: theta_d_ddot + M^-1 (tau - tau_0 - m_hat Y_d - tau_d), M = M0 + m_hat M_p, about
+        """The drive accelerations (3,), rad/s^2, that the model (nominal + m_hat, the network's tau_d, the friction)
+        predicts under the torque ``tau``: theta_d_ddot + M^-1 (tau - tau_0 - m_hat Y_d - tau_d - tau_fr), M = M0 + m_hat M_p, about
         the reference (:class:`~flexrobot.control.payload_id.ReferencePrediction`'s linearisation).
 
         Parameters
@@ -560,7 +560,7 @@ class ASMNNPlus(ASMNN):
         True
         """
         inertia = self.tau0.inertia(t_s)
-        residual = tau - self.tau0(t_s) - self._tau_d
+        residual = tau - self.tau0(t_s) - self._tau_d - self.friction_feedforward(t_s)  # tau_fr spent on the friction
         if self.regressor is not None and payload_kg:
             inertia = inertia + payload_kg * self.regressor.inertia(t_s)
             residual = residual - payload_kg * self.regressor(t_s)

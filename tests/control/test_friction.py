@@ -32,12 +32,20 @@ def test_feedforward_supplies_power_along_the_reference():
         assert np.all(friction.torque(rate) * rate >= 0.0)
 
 
+def test_a_drive_that_never_reverses_gets_no_friction():
+    """Its Coulomb term would be a constant of the fit (a short recording, e.g. the fast report's 50 ms)."""
+    t = np.linspace(0.0, 6.0, 601)
+    rate = np.column_stack([np.sin(2.0 * t), 1.0 + 0.5 * np.sin(t), np.cos(t)])
+    acc = np.gradient(rate, t, axis=0)
+    fit = identify_drive_friction(rate, acc, DriveFriction((0.3,) * 3, (0.5,) * 3, 0.01).torque(rate))
+    assert fit.coulomb_Nm[1] == 0.0 and fit.viscous_Nm_s_rad[1] == 0.0
+    assert abs(fit.coulomb_Nm[0] - 0.3) < 1e-9 and abs(fit.coulomb_Nm[2] - 0.3) < 1e-9
+
+
 def test_bad_input_names_what():
     with pytest.raises(FlexrobotError, match="coulomb_Nm"):
         DriveFriction((0.3, -0.1, 0.3), (0.0, 0.0, 0.0), 0.01)
     rate = np.ones((10, 3))
-    with pytest.raises(FlexrobotError, match="never changes sign"):
-        identify_drive_friction(rate, rate, rate)
     with pytest.raises(FlexrobotError, match=r"\(N, 3\)"):
         identify_drive_friction(rate, rate, rate[:, :2])
 

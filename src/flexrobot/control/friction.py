@@ -109,10 +109,13 @@ def identify_drive_friction(rate_rad_s, acceleration_rad_s2, residual_Nm,
     -------
     DriveFriction
 
+    A drive whose rate never changes sign on the samples (a recording shorter than its first reversal) gets no
+    friction (F_c = b = 0): its Coulomb term is then a constant, not separable from the rest.
+
     Raises
     ------
     FlexrobotError
-        Shapes that differ, or a drive whose rate never changes sign (F_c and b are then not separable).
+        Shapes that differ.
 
     Examples
     --------
@@ -129,13 +132,15 @@ def identify_drive_friction(rate_rad_s, acceleration_rad_s2, residual_Nm,
     if rate.ndim != 2 or rate.shape[1] != 3 or acc.shape != rate.shape or res.shape != rate.shape:
         raise FlexrobotError(f"friction identification: rates {rate.shape}, accelerations {acc.shape} and "
                              f"residuals {res.shape} must all be (N, 3)")
-    for i in range(3):
-        if not (np.any(rate[:, i] > 0.0) and np.any(rate[:, i] < 0.0)):
-            raise FlexrobotError(f"friction identification: drive {i + 1}'s rate never changes sign")
+    reverses = [bool(np.any(rate[:, i] > 0.0) and np.any(rate[:, i] < 0.0)) for i in range(3)]
     best = None
     for v_s in smoothing_grid_rad_s:
         cost, coulomb, viscous = 0.0, [], []
         for i in range(3):
+            if not reverses[i]:  # F_c is then a constant of the fit: not identifiable, left out
+                coulomb.append(0.0)
+                viscous.append(0.0)
+                continue
             a = np.column_stack([np.tanh(rate[:, i] / v_s), rate[:, i], np.ones(len(rate)), acc[:, i]])
             x = np.linalg.lstsq(a, res[:, i], rcond=None)[0]
             cost += float(np.sum((a @ x - res[:, i]) ** 2))

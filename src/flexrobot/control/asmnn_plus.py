@@ -1,6 +1,6 @@
 """ASMNN plus the vibration and payload blocks: payload identification, deflection compensation, active damping.
 
-    tau = tau_0(t) + m_hat Y_d(t) + tau_f + tau_d + tau_damp
+    tau = tau_0(t) + m_hat Y_d(t) + tau_f + tau_d + tau_damp (+ tau_fr)
 
 * tau_0 + m_hat Y_d: the nominal feedforward (Eq. 12) of the model without the payload plus the identified
   payload's torques along the reference (:mod:`~flexrobot.control.payload_id`; Y_d from a table of the
@@ -16,7 +16,8 @@
 
 Optionally (``asmnn-plus-split``) the error rate that tau_f and tau_d read is split in frequency (:meth:`ASMNNPlus.split_rate`):
 the full rate below f_s, boosted with the identified payload's inertia, a share beta above, so that the encoders' noise
-reaches the links' higher modes through half the rate gain.
+reaches the links' higher modes through half the rate gain; and (``asmnn-plus-soft``) the drives' friction,
+identified on the pretraining recording, is fed forward at the reference's rate (tau_fr, :mod:`.friction`).
 
 The estimator's tracking term uses the controller's own s (the Slotine-Li composite law); its prediction
 model is the nominal model plus the network (the torque held minus tau_d: the network stands for what the
@@ -67,6 +68,21 @@ PLUS_SPLIT_HIGH = 0.5
 #: rings with a fixed 1.5: max Y 1.43 mm at k = 0; the loaded one gains: platform 1.19 / 1.13 um at k = 3 / 5
 #: against 1.57 / 2.16 without, measured on the paper circle, pi s, docs/control.md).
 PLUS_SPLIT_BOOST_MAX = 1.5
+
+#: ``asmnn-plus-soft``: with the drives' friction fed forward (:mod:`.friction`) the feedback no longer has to absorb
+#: the Coulomb steps at the reversals, and a softer sliding loop feeds less of the encoders' noise into the torque:
+#: a boundary layer of 0.5 rad/s (in-layer gain k1/phi 6 1/s instead of 20) and k2 = 70 1/s instead of 95 (rate gain
+#: M0 (c + k2 + k1/phi) about 0.82 of the split's). Measured on the paper circle (pi s, k = 0 / 3 / 5, tips / platform
+#: in um; docs/control.md, "Fifth round"): with the split's gains 3.28 / 4.34 / 4.43 and 1.07 / 0.42 / 0.30; with these
+#: 2.61 / 3.43 / 3.54 and 0.94 / 0.36 / 0.29; softer (k2 = 50, or c = 70) lowers both further but raises the circle's
+#: start error in Y at k = 0 above the ASMNN's (0.885 / 0.884 against 0.840 mm).
+PLUS_SOFT_BOUNDARY_LAYER_RAD_S = 0.5
+PLUS_SOFT_K2_1_S = 70.0
+#: The compensation's ramp of ``asmnn-plus-soft`` (s): with 0.5 s the softer loop lifts the unloaded platform 0.016 mm
+#: above P_d in Z at 0.3 s, beyond its initial sag (0.0142 mm, the ASMNN's max); 0.75 s and 1 s keep it below, and
+#: 0.75 s ends before the RMS interval t >= 1 s (measured, k = 0; at k = 3 / 5 the maxima are unchanged or lower).
+PLUS_SOFT_RAMP_S = 0.75
+
 
 def servo_rate_split(params: dict):
     """(f_s Hz, beta, alpha) of the rate split that an ASMNNPlus built with ``params`` runs, or None (for the design of
@@ -130,6 +146,9 @@ class ASMNNPlus(ASMNN):
         beta in (0, 1]: the share of the error rate above f_s (``asmnn-plus-split``: :data:`PLUS_SPLIT_HIGH`).
     rate_split_low : float
         alpha > 0: the share below f_s (1: the sensors' rate; > 1 boosts the damping of the payload's low mode).
+    friction : DriveFriction, optional
+        The drives' friction identified on the pretraining recording, fed forward at the reference's drive rate
+        (:meth:`friction_feedforward`, :mod:`~flexrobot.control.friction`; ``asmnn-plus-soft``); None: none.
     payload_boost_max : float
         >= 1: alpha is further multiplied by min(this, sqrt(tr(M0 + m_hat M_p) / tr M0)) (:meth:`low_share`): the
         boost grows with the identified payload's inertia (the payload mode's damping ratio falls as
@@ -175,7 +194,7 @@ class ASMNNPlus(ASMNN):
                  rate_observer_order: int = 3, compensation_ramp_s: float = PLUS_COMPENSATION_RAMP_S,
                  rate_split_hz=None, rate_split_high: float = 1.0,
                  rate_split_low: float = 1.0, payload_boost_max: float = 1.0,
-                 **asmnn_kwargs):
+                 friction=None, **asmnn_kwargs):
         super().__init__(reference, model, boundary_layer_rad_s=boundary_layer_rad_s, **asmnn_kwargs)
         self.observer = None if rate_observer_hz is None else DriveRateObserver(
             rate_observer_hz, 1.0 / self.control_rate_hz, int(rate_observer_order))
@@ -200,6 +219,7 @@ class ASMNNPlus(ASMNN):
         if not (np.isfinite(payload_boost_max) and payload_boost_max >= 1.0):
             raise FlexrobotError(f"asmnn-plus: payload_boost_max = {payload_boost_max!r}: must be >= 1")
         self.payload_boost_max = float(payload_boost_max)
+        self.friction = friction
         self.reset()
 
     def payload_kg(self) -> float:
@@ -404,11 +424,42 @@ class ASMNNPlus(ASMNN):
             tau = tau + m * self.regressor(t_s)
         if self.damping is not None:
             tau = tau + self.damping.torque(measurement)
-        self._tau_held, self._tau_d_held = tau.copy(), self._tau_d.copy()
+        tau_fr = self.friction_feedforward(t_s)
+        tau = tau + tau_fr
+        # the friction feedforward is model (the estimator's prediction explains it), as the network's tau_d
+        self._tau_held, self._tau_d_held = tau.copy(), self._tau_d + tau_fr
         if self.observer is not None:
             self._acceleration = self.model_acceleration(t_s, tau, m)
         self.payload_log.append(m)
         return tau
+
+    def friction_feedforward(self, t_s: float) -> np.ndarray:
+        """tau_fr (3,), N m: the identified drive friction at the reference's drive rate
+        (:class:`~flexrobot.control.friction.DriveFriction`; zero without one).
+
+        Parameters
+        ----------
+        t_s : float
+            Time (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> from flexrobot.control.friction import DriveFriction
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> plus = ASMNNPlus(reference, RigidModel(default_config()), friction=DriveFriction((0.3,) * 3, (0.0,) * 3, 0.01))
+        >>> rate = reference.joint(1.0)[1]
+        >>> bool(np.allclose(plus.friction_feedforward(1.0), 0.3 * np.tanh(rate / 0.01)))   # N m
+        True
+        """
+        if self.friction is None:
+            return np.zeros(3)
+        return self.friction.torque(self.base_reference.joint(t_s)[1])
 
     def low_share(self, t_s: float) -> float:
         """alpha now: ``rate_split_low`` times min(``payload_boost_max``, sqrt(tr(M0 + m_hat M_p) / tr M0)) (M0, M_p at
@@ -482,8 +533,8 @@ class ASMNNPlus(ASMNN):
         return replace(measurement, error_dot_rad_s=new, theta1_dot_rad_s=measurement.theta1_dot_rad_s + new - rate)
 
     def model_acceleration(self, t_s: float, tau, payload_kg: float) -> np.ndarray:
-        """The drive accelerations (3,), rad/s^2, that the model (nominal + m_hat, the network's tau_d) predicts
-        under the torque ``tau``: theta_d_ddot + M^-1 (tau - tau_0 - m_hat Y_d - tau_d), M = M0 + m_hat M_p, about
+        """The drive accelerations (3,), rad/s^2, that the model (nominal + m_hat, the network's tau_d, the friction)
+        predicts under the torque ``tau``: theta_d_ddot + M^-1 (tau - tau_0 - m_hat Y_d - tau_d - tau_fr), M = M0 + m_hat M_p, about
         the reference (:class:`~flexrobot.control.payload_id.ReferencePrediction`'s linearisation).
 
         Parameters
@@ -509,7 +560,7 @@ class ASMNNPlus(ASMNN):
         True
         """
         inertia = self.tau0.inertia(t_s)
-        residual = tau - self.tau0(t_s) - self._tau_d
+        residual = tau - self.tau0(t_s) - self._tau_d - self.friction_feedforward(t_s)  # tau_fr spent on the friction
         if self.regressor is not None and payload_kg:
             inertia = inertia + payload_kg * self.regressor.inertia(t_s)
             residual = residual - payload_kg * self.regressor(t_s)

@@ -42,12 +42,36 @@ def test_a_drive_that_never_reverses_gets_no_friction():
     assert abs(fit.coulomb_Nm[0] - 0.3) < 1e-9 and abs(fit.coulomb_Nm[2] - 0.3) < 1e-9
 
 
+def test_a_rate_that_only_touches_zero_or_stays_negative_does_not_reverse():
+    """A reversal is a change of sign: a rate that comes to rest without turning back (|sin|, its sign never negative or never positive), or one that is
+    negative throughout, gets no friction; with no drive that reverses v_s is the grid's first."""
+    t = np.linspace(0.0, 6.0, 601)
+    rate = np.column_stack([np.abs(np.sin(2.0 * t)), -1.0 - 0.5 * np.sin(t), -np.abs(np.sin(1.5 * t))])
+    acc = np.gradient(rate, t, axis=0)
+    fit = identify_drive_friction(rate, acc, DriveFriction((0.3,) * 3, (0.5,) * 3, 0.01).torque(rate),
+                                  smoothing_grid_rad_s=(0.002, 0.01, 0.05))
+    assert fit.coulomb_Nm == (0.0, 0.0, 0.0) and fit.viscous_Nm_s_rad == (0.0, 0.0, 0.0)
+    assert fit.smoothing_rad_s == 0.002
+
+
 def test_bad_input_names_what():
     with pytest.raises(FlexrobotError, match="coulomb_Nm"):
         DriveFriction((0.3, -0.1, 0.3), (0.0, 0.0, 0.0), 0.01)
+    with pytest.raises(FlexrobotError, match="viscous_Nm_s_rad"):
+        DriveFriction((0.3, 0.3, 0.3), (0.5, 0.5), 0.01)
+    with pytest.raises(FlexrobotError, match="smoothing_rad_s"):
+        DriveFriction((0.3, 0.3, 0.3), (0.5, 0.5, 0.5), 0.0)
     rate = np.ones((10, 3))
-    with pytest.raises(FlexrobotError, match=r"\(N, 3\)"):
-        identify_drive_friction(rate, rate, rate[:, :2])
+    for args in ((rate, rate, rate[:, :2]), (rate, rate[:, :2], rate), (rate[:, :2], rate[:, :2], rate[:, :2]),
+                 (rate[:, 0], rate[:, 0], rate[:, 0])):
+        with pytest.raises(FlexrobotError, match=r"\(N, 3\)"):
+            identify_drive_friction(*args)
+
+
+def test_the_law_is_immutable():
+    friction = DriveFriction((0.3, 0.3, 0.3), (0.5, 0.5, 0.5), 0.01)
+    with pytest.raises(AttributeError):
+        friction.smoothing_rad_s = 0.02
 
 
 @pytest.mark.slow

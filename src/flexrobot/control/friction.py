@@ -110,7 +110,8 @@ def identify_drive_friction(rate_rad_s, acceleration_rad_s2, residual_Nm,
     DriveFriction
 
     A drive whose rate never changes sign on the samples (a recording shorter than its first reversal) gets no
-    friction (F_c = b = 0): its Coulomb term is then a constant, not separable from the rest.
+    friction (F_c = b = 0): its Coulomb term is then a constant, not separable from the rest. With no drive that
+    reverses nothing chooses v_s: it is the grid's first.
 
     Raises
     ------

@@ -225,12 +225,31 @@ def run_cases(out_dir, specs, workers: int | None = None, scheduler=None, progre
     (out / "cases").mkdir(parents=True, exist_ok=True)
     cache_dir = str(out / "cache")
     todo = list({spec.key(): spec for spec in specs if not (_case_dir(out, spec) / "results.nc").exists()}.values())
-    jobs = _training_jobs(todo).values()
+    jobs = sorted(_training_jobs(todo).values(), key=lambda job: _expected_cost(job[1], 1.0), reverse=True)
     _parallel([delayed(_train)(func, spec, args, cache_dir) for func, spec, args in jobs],
               workers, scheduler, progress, "training runs")
     _parallel([delayed(_fit)(spec, measurement, n_hidden, cache_dir) for spec, measurement, n_hidden in _fit_jobs(todo)],
               workers, scheduler, progress, "network fits")
+    todo.sort(key=lambda spec: _expected_cost(spec, spec.t_end_s), reverse=True)
     _parallel([delayed(_run_case)(spec, out, cache_dir) for spec in todo], workers, scheduler, progress, "cases")
+
+
+#: the Exudyn plant's cost per simulated second against ours (a 6 s pretraining recording: 12 s against ~1.5 s)
+EXUDYN_COST_FACTOR = 10.0
+
+
+def _expected_cost(spec, t_s: float) -> float:
+    """A run's expected cost (our plant's simulated seconds) for the order of a sweep's jobs: the longest first, so
+    that the others fill the other workers meanwhile instead of one long job ending the phase alone
+    (longest-processing-time-first scheduling; a stable sort keeps the given order among equal costs). ``spec``:
+    a RunSpec, or the RobotConfig of a flexible tau_0 job (our model).
+
+    Examples
+    --------
+    >>> _expected_cost(RunSpec("asmnn", engine="exudyn"), 2.0) > _expected_cost(RunSpec("asmnn"), 3.5)
+    True
+    """
+    return t_s * (EXUDYN_COST_FACTOR if getattr(spec, "engine", "flexrobot") == "exudyn" else 1.0)
 
 
 def _parallel(jobs, workers, scheduler, progress, desc):

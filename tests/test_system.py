@@ -75,3 +75,37 @@ def test_rigid_ik_configuration_satisfies_the_closure():
     drives[np.arange(3), rigid.drive_indices] = 1.0
     assert np.linalg.matrix_rank(np.vstack((jr, drives))) == rigid.n_coordinates
     assert np.linalg.matrix_rank(jac) == model.n_closure
+
+
+@pytest.mark.parametrize("rigid,modes", [(True, 0), (False, 0), (False, 2)])
+def test_a_reused_workspace_gives_what_a_new_one_gives(rigid, modes):
+    """The kernel writes every entry of M, F, Phi, Phi_q it owns on each call (the compiled step loop reuses one
+    workspace for every iteration): evaluated at q1, v1 and then at q2, v2 into the same RobotData, it holds
+    exactly what a new workspace holds at q2, v2 (bit for bit: the same operations)."""
+    cfg = default_config().with_load(3).with_fem(elements=2, modes=modes)
+    model = RobotModel.from_config(cfg, rigid=rigid)
+    n = model.n_coordinates
+    rng = np.random.default_rng(11)
+    p = np.array([0.05, 0.03, -0.7])
+    q0 = model.rigid_coordinates(Kinematics(cfg).inverse(p), p)
+    (q1, v1), (q2, v2) = [(q0 + 1e-2 * rng.normal(size=n), rng.normal(size=n)) for _ in range(2)]
+    reused = model.evaluate(q1, v1, tau=np.array([1.0, -2.0, 3.0]))
+    model.evaluate(q2, v2, out=reused)
+    fresh = model.evaluate(q2, v2)
+    for name in ("mass", "force", "phi", "phi_q"):
+        assert np.array_equal(getattr(reused, name), getattr(fresh, name)), name
+
+
+@pytest.mark.parametrize("modes", [0, 2])
+def test_a_reused_tangent_gives_what_a_new_one_gives(modes):
+    """K_t(q) written twice into the same matrix (as the step loop refactorises into one workspace) equals K_t(q2)
+    written into zeros: every entry of each elastic block is rewritten, the geometric stiffness K_g(eta) added
+    to the link's K on a zeroed block (with Craig-Bampton modes the reduced K is block-diagonal, K_g dense)."""
+    cfg = default_config().with_load(3).with_fem(elements=2, modes=modes)
+    model = RobotModel.from_config(cfg)
+    n = model.n_coordinates
+    rng = np.random.default_rng(12)
+    q1, q2 = 1e-2 * rng.normal(size=n), 1e-2 * rng.normal(size=n)
+    reused = model.tangent_stiffness_into(q1, np.zeros((n, n)))
+    model.tangent_stiffness_into(q2, reused)
+    assert np.array_equal(reused, model.tangent_stiffness_into(q2, np.zeros((n, n))))

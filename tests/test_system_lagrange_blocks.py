@@ -77,3 +77,50 @@ def test_every_row_block_satisfies_the_lagrange_equations_at_its_own_scale(rigid
         if not error < TOLERANCE[kind]:
             failures.append(f"{name}: {error:.2e} of {scale:.3g}")
     assert not failures, failures
+
+
+def test_the_sections_transverse_rotary_inertia_terms_are_lagrange_of_their_energy():
+    """The kernel's terms in the sections' transverse rotary inertia I_t (kg m^2), alone: M and F of the model
+    minus M and F with I_t = 0. The driven link of chain i turns at omega = beta_dot t_i + theta3_dot e2 (beta =
+    theta1 + theta2); across its axis x = cos th3 n0 + sin th3 t_i that is theta3_dot (along e2) and
+    beta_dot cos th3 (along the section's third axis), so T_t = 1/2 I_t (beta_dot^2 cos^2 th3 + theta3_dot^2)
+    per chain. Its Lagrange terms (finite differences of T_t) against the difference of the kernel's, at
+    theta3 = 0.6 rad, where cos th3 and 1 / cos th3 differ by half (the whole model's Lagrange test above sees
+    these ~1e-5 kg m^2 terms only near theta3 = 0, below its rigid rows' tolerance)."""
+    from flexrobot.system import _P_IT, _evaluate_kernel
+
+    model = RobotModel.from_config(default_config().with_fem(elements=2))
+    n, nc, nk = model.n_coordinates, model.n_chain, model.n_closure
+    kd = model.kernel_data
+    i_t = kd[11][_P_IT]
+    assert i_t > 0.0
+
+    def terms(par, q, v):
+        mass, force = np.zeros((n, n)), np.zeros(n)
+        _evaluate_kernel(*kd[:11], par, q, v, np.zeros(3), True, False, mass, force, np.zeros(nk),
+                         np.zeros((nk, n)), np.zeros(1))
+        return mass, force
+
+    rng = np.random.default_rng(3)
+    q, v, acc = 0.3 * rng.normal(size=n), rng.normal(size=n), rng.normal(size=n)
+    q[2::nc][:3] = 0.6  # theta3 of each chain
+    without = kd[11].copy()
+    without[_P_IT] = 0.0
+    (m1, f1), (m0, f0) = terms(kd[11], q, v), terms(without, q, v)
+    lhs = (m1 - m0) @ acc - (f1 - f0)
+
+    def kinetic(qq, vv):
+        return sum(0.5 * i_t * ((vv[o] + vv[o + 1]) ** 2 * np.cos(qq[o + 2]) ** 2 + vv[o + 2] ** 2)
+                   for o in (0, nc, 2 * nc))
+
+    eye, h = np.eye(n), 1e-6
+    def dt_dv(qq, vv):  # exact: T_t is quadratic in the rates
+        return np.array([kinetic(qq, vv + e) - kinetic(qq, vv - e) for e in eye]) / 2.0
+    ddt = (dt_dv(q + h * v + 0.5 * h * h * acc, v + h * acc) - dt_dv(q - h * v + 0.5 * h * h * acc, v - h * acc)) / (2 * h)
+    dt_dq = np.array([kinetic(q + h * e, v) - kinetic(q - h * e, v) for e in eye]) / (2 * h)
+    rhs = ddt - dt_dq
+    scale = np.abs(rhs).max()
+    assert scale > 1e-6  # the terms are there (I_t ~ 1e-5 kg m^2, rates ~ 1 rad/s)
+    # observed 1.05e-10 of the terms' 4.3e-4 (the time difference's rounding); 1 / cos th3 for cos th3 in the
+    # gyroscopic term leaves 0.33 of the scale, its sign flipped 1.4
+    assert np.abs(lhs - rhs).max() < 3e-10 * scale, (lhs[:3], rhs[:3])

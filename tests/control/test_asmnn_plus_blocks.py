@@ -219,3 +219,35 @@ def test_registry_ablations_drop_one_block_each():
         row = CONTROLLERS[name]
         assert row.fixed == {"use_network": False} and block in row.needs
         assert not ({"payload", "deflection", "damping"} - {block}) & set(row.needs)
+
+
+def test_the_low_share_grows_with_the_identified_payload_as_the_inertia(parts):
+    """alpha (the share of the error rate below f_s) times sqrt(tr(M0 + m M_p) / tr(M0)), the loaded over the
+    nominal drive inertia at t, capped at payload_boost_max; alpha itself without a payload."""
+    cfg, reference, nominal, regressor = parts
+    t, m = 0.4, 30.0
+    plus = ASMNNPlus(reference, nominal, regressor=regressor, payload_kg=m, rate_split_hz=30.0,
+                     rate_split_low=0.8, payload_boost_max=10.0)
+    inertia = plus.tau0.inertia(t)
+    expected = 0.8 * np.sqrt(np.trace(inertia + m * regressor.inertia(t)) / np.trace(inertia))
+    assert 0.8 * 1.2 < expected < 0.8 * 10.0  # a boost well inside (1, cap)
+    assert plus.low_share(t) == pytest.approx(expected, rel=1e-12)
+    capped = ASMNNPlus(reference, nominal, regressor=regressor, payload_kg=m, rate_split_hz=30.0,
+                       rate_split_low=0.8, payload_boost_max=1.1)
+    assert capped.low_share(t) == pytest.approx(0.8 * 1.1, rel=1e-12)
+    unloaded = ASMNNPlus(reference, nominal, regressor=regressor, payload_kg=0.0, rate_split_hz=30.0,
+                         rate_split_low=0.8, payload_boost_max=10.0)
+    assert unloaded.low_share(t) == 0.8
+
+
+def test_the_split_moves_the_drive_rate_by_what_it_takes_from_the_error_rate(parts):
+    """The split replaces e_dot by e_dot' and theta_dot by theta_dot + (e_dot' - e_dot): the drive rate and the
+    error rate stay consistent (theta_dot - e_dot is the reference's rate, untouched)."""
+    cfg, reference, nominal, regressor = parts
+    plus = ASMNNPlus(reference, nominal, rate_split_hz=30.0, rate_split_high=0.5)
+    for k, m in enumerate(_measurements(reference, n=4)):
+        out = plus.split_rate(m)
+        # the filter starts at rest on the first sample: from the second on the split changes the rate
+        assert k == 0 or not np.allclose(out.error_dot_rad_s, m.error_dot_rad_s)
+        np.testing.assert_allclose(out.theta1_dot_rad_s - out.error_dot_rad_s,
+                                   m.theta1_dot_rad_s - m.error_dot_rad_s, rtol=0, atol=1e-15)

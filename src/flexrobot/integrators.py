@@ -325,6 +325,30 @@ def _factor_structured(mass, tc, tk, c_c, c_k, phi_q, hf, bounds, touch, wt, sf,
 
 
 @njit(cache=True, fastmath=_FAST)
+def _schur_solve(bounds, touch, wt, sf, x):
+    """The constraints' part of the structured solve, in place on x = [u (n); r2 (m)], u = U^-1 r1 done: y from
+    (W^T W) y = W^T u - r2 (``sf``: the Cholesky factor of W^T W) on the blocks each row of W touches
+    (``touch[k, b]``), then u -= W y, x2 = y. Nothing to do without constraints (m = 0)."""
+    m = sf.shape[0]
+    n, nb = x.shape[0] - m, bounds[0]
+    for k in range(m):
+        acc = -x[n + k]
+        for b in range(nb):
+            if touch[k, b]:
+                for j in range(bounds[1 + b], bounds[2 + b]):
+                    acc += wt[k, j] * x[j]
+        x[n + k] = acc
+    _forward_block(sf, 0, m, x[n:])
+    _backward_block(sf, 0, m, x[n:])
+    for k in range(m):
+        yk = x[n + k]
+        for b in range(nb):
+            if touch[k, b]:
+                for j in range(bounds[1 + b], bounds[2 + b]):
+                    x[j] -= wt[k, j] * yk
+
+
+@njit(cache=True, fastmath=_FAST)
 def _solve_structured(hf, bounds, touch, wt, sf, x):
     """Solve with the factors of :func:`_factor_structured`, in place on x = [r1 (n); r2 (m)]:
     u = U^-1 r1, (W^T W) y = W^T u - r2, x1 = U^-T (u - W y), x2 = y."""
@@ -332,22 +356,7 @@ def _solve_structured(hf, bounds, touch, wt, sf, x):
     nb = bounds[0]
     for b in range(nb):
         _uinv_block(hf, bounds[1 + b], bounds[2 + b], x)
-    if m > 0:
-        for k in range(m):
-            acc = -x[n + k]
-            for b in range(nb):
-                if touch[k, b]:
-                    for j in range(bounds[1 + b], bounds[2 + b]):
-                        acc += wt[k, j] * x[j]
-            x[n + k] = acc
-        _forward_block(sf, 0, m, x[n:])
-        _backward_block(sf, 0, m, x[n:])
-        for k in range(m):
-            yk = x[n + k]
-            for b in range(nb):
-                if touch[k, b]:
-                    for j in range(bounds[1 + b], bounds[2 + b]):
-                        x[j] -= wt[k, j] * yk
+    _schur_solve(bounds, touch, wt, sf, x)
     for b in range(nb):
         _utinv_block(hf, bounds[1 + b], bounds[2 + b], x)
 

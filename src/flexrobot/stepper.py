@@ -36,8 +36,7 @@ from numba import njit
 
 from .errors import SimulationError
 from .integrators import (_FAST, _SYMMETRY_TOL, GeneralizedAlphaParameters, IntegratorState, _cholesky_block,
-                          _backward_block, _forward_block, _lu_factor, _lu_solve, _rcholesky_block,
-                          _uinv_block)
+                          _lu_factor, _lu_solve, _rcholesky_block, _schur_solve, _uinv_block)
 from .system import (CLOSURE_PER_CHAIN, _evaluate_kernel, axial_forces_kernel, axial_forces_moved,
                      tangent_stiffness_damping_kernel)
 
@@ -128,28 +127,13 @@ def _factor_blocks(mass, tk, tc, c_c, c_k, phi_q, bounds, hf, hw, hprev, have_pr
 @njit(cache=True, fastmath=_FAST)
 def _solve_blocks(hf, u_ptr, u_col, bounds, touch, wt, sf, x):
     """``integrators._solve_structured`` with U's rows as stored non-zeros (``u_ptr``, ``u_col``)."""
-    n, m = hf.shape[0], sf.shape[0]
-    nb = bounds[0]
+    n = hf.shape[0]
     for i in range(n - 1, -1, -1):  # u = U^-1 x
         acc = x[i]
         for z in range(u_ptr[i], u_ptr[i + 1]):
             acc -= hf[i, u_col[z]] * x[u_col[z]]
         x[i] = acc / hf[i, i]
-    for k in range(m):  # the Schur complement's solve (nothing to do without constraints)
-        acc = -x[n + k]
-        for b in range(nb):
-            if touch[k, b]:
-                for j in range(bounds[1 + b], bounds[2 + b]):
-                    acc += wt[k, j] * x[j]
-        x[n + k] = acc
-    _forward_block(sf, 0, m, x[n:])
-    _backward_block(sf, 0, m, x[n:])
-    for k in range(m):
-        yk = x[n + k]
-        for b in range(nb):
-            if touch[k, b]:
-                for j in range(bounds[1 + b], bounds[2 + b]):
-                    x[j] -= wt[k, j] * yk
+    _schur_solve(bounds, touch, wt, sf, x)
     for i in range(n):  # U^-T
         xi = x[i] / hf[i, i]
         x[i] = xi

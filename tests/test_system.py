@@ -109,3 +109,21 @@ def test_a_reused_tangent_gives_what_a_new_one_gives(modes):
     reused = model.tangent_stiffness_into(q1, np.zeros((n, n)))
     model.tangent_stiffness_into(q2, reused)
     assert np.array_equal(reused, model.tangent_stiffness_into(q2, np.zeros((n, n))))
+
+
+def test_interleaved_models_each_get_their_own_matrices():
+    """Two models (platform disks of 8 and 16 cm: other platform inertia) evaluated in turn: each call gives what
+    that model gave alone (the kernel carries nothing from one call to the next in its scratch arrays)."""
+    from dataclasses import replace
+
+    cfg = default_config()
+    p = np.array([0.05, 0.03, -0.7])
+    wide = replace(cfg, platform=replace(cfg.platform, disk_radius_m=0.16))
+    models = [RobotModel.from_config(c, rigid=True) for c in (wide, cfg)]
+    q = models[0].rigid_coordinates(Kinematics(cfg).inverse(p), p)
+    v = np.random.default_rng(4).normal(size=q.shape[0])
+    first = [m.mass_matrix_and_forces(q, v) for m in models]
+    assert not np.allclose(first[0][0], first[1][0])  # the platform blocks differ
+    again = [m.mass_matrix_and_forces(q, v) for m in models[::-1]][::-1]
+    for (m1, f1), (m2, f2) in zip(first, again):
+        assert np.array_equal(m1, m2) and np.array_equal(f1, f2)

@@ -251,3 +251,55 @@ def test_the_split_moves_the_drive_rate_by_what_it_takes_from_the_error_rate(par
         assert k == 0 or not np.allclose(out.error_dot_rad_s, m.error_dot_rad_s)
         np.testing.assert_allclose(out.theta1_dot_rad_s - out.error_dot_rad_s,
                                    m.theta1_dot_rad_s - m.error_dot_rad_s, rtol=0, atol=1e-15)
+
+
+def test_the_friction_feedforward_is_added_and_counted_as_model(parts):
+    """tau_fr (the identified friction at the reference's drive rate) is added to the torque, and, as the network's
+    tau_d, is model: the payload estimator's explained torque and the model acceleration leave it out, so a
+    controller with it identifies the same payload as one without it, from the same measurements."""
+    from flexrobot.control.friction import DriveFriction
+
+    cfg, reference, nominal, regressor = parts
+    friction = DriveFriction((0.3, 0.2, 0.4), (0.5, 0.1, 0.2), 0.01)
+    with_fr = ASMNNPlus(reference, nominal, regressor=regressor, friction=friction, initial_from_sag=False)
+    without = ASMNNPlus(reference, nominal, regressor=regressor, initial_from_sag=False)
+    for ctrl in (with_fr, without):  # inside the mass range: the estimate is free to move either way
+        ctrl.estimator.mass_kg = 10.0
+    for m in _measurements(reference, n=6, strain=False):
+        tau_fr = friction.torque(reference.joint(m.t_s)[1])
+        assert np.abs(tau_fr).max() > 0.1  # the drives move: a feedforward of tenths of N m
+        np.testing.assert_allclose(with_fr.torque(m.t_s, m) - without.torque(m.t_s, m), tau_fr, rtol=0, atol=1e-12)
+    assert without.payload_kg() != 10.0  # the estimator has moved
+    assert with_fr.payload_kg() == pytest.approx(without.payload_kg(), rel=1e-12, abs=1e-12)
+    t, delta = 0.2, np.array([1.0, -2.0, 0.5])
+    with_fr._tau_d = np.array([0.3, -0.2, 0.1])
+    tau = with_fr.tau0(t) + with_fr._tau_d + friction.torque(reference.joint(t)[1]) + with_fr.tau0.inertia(t) @ delta
+    np.testing.assert_allclose(with_fr.model_acceleration(t, tau, 0.0), reference.joint(t)[2] + delta, rtol=1e-10,
+                               atol=1e-10)
+
+
+@pytest.mark.parametrize("key,value", [("rate_split_high", 0.0), ("rate_split_high", np.nan), ("rate_split_high", 1.5),
+                                       ("rate_split_low", 0.0), ("rate_split_low", np.nan),
+                                       ("payload_boost_max", np.nan), ("payload_boost_max", 0.9)])
+def test_bad_split_and_boost_parameters_name_what(parts, key, value):
+    from flexrobot.errors import FlexrobotError
+
+    cfg, reference, nominal, regressor = parts
+    with pytest.raises(FlexrobotError, match=key):
+        ASMNNPlus(reference, nominal, **{key: value})
+
+
+def test_no_boost_at_a_cap_of_one(parts):
+    """payload_boost_max = 1: the low share stays alpha whatever the payload."""
+    cfg, reference, nominal, regressor = parts
+    plus = ASMNNPlus(reference, nominal, regressor=regressor, payload_kg=30.0, rate_split_hz=30.0,
+                     rate_split_low=0.8, payload_boost_max=1.0)
+    assert plus.low_share(0.4) == 0.8
+
+
+def test_no_boost_without_the_regressors_table(parts):
+    """A known payload without the regressor's table: no loaded inertia to scale by, the low share stays alpha."""
+    cfg, reference, nominal, regressor = parts
+    plus = ASMNNPlus(reference, nominal, payload_kg=30.0, rate_split_hz=30.0, rate_split_low=0.8,
+                     payload_boost_max=1.5)
+    assert plus.low_share(0.4) == 0.8

@@ -127,3 +127,36 @@ def test_interleaved_models_each_get_their_own_matrices():
     again = [m.mass_matrix_and_forces(q, v) for m in models[::-1]][::-1]
     for (m1, f1), (m2, f2) in zip(first, again):
         assert np.array_equal(m1, m2) and np.array_equal(f1, f2)
+
+
+def test_the_intermediate_link_is_a_uniform_rod_about_its_joint():
+    """M's theta_2 diagonal of a chain is the intermediate link's moment of inertia about its joint C, m2 l2^2 / 3
+    (a uniform rod), plus the driven link's share, a quadratic in its mass m3 (its body linear, its sections'
+    rotary inertia ~m3 r^2 with r^2 ~ m3): extrapolated to a massless driven link from 1, 2 and 3 g."""
+    from dataclasses import replace
+
+    cfg = default_config()
+    p = np.array([0.05, 0.03, -0.7])
+    diagonal = []
+    for m3 in (1e-3, 2e-3, 3e-3):
+        c = replace(cfg, driven_link=replace(cfg.driven_link, mass_kg=m3))
+        model = RobotModel.from_config(c, rigid=True)
+        q = model.rigid_coordinates(Kinematics(c).inverse(p), p)
+        diagonal.append(model.mass_matrix_and_forces(q, np.zeros_like(q))[0][1, 1])
+    link = cfg.intermediate_link
+    massless = 3.0 * diagonal[0] - 3.0 * diagonal[1] + diagonal[2]
+    assert massless == pytest.approx(link.mass_kg * link.length_m ** 2 / 3.0, rel=1e-9)
+
+
+def test_the_constraints_that_come_with_the_dynamics_are_the_constraints():
+    """mass_matrix_and_forces also keeps Phi, Phi_q at q (one kernel pass): asked next at that q, they are what a
+    model that computed only them gives."""
+    cfg = default_config()
+    rng = np.random.default_rng(8)
+    model, other = RobotModel.from_config(cfg), RobotModel.from_config(cfg)
+    p = np.array([0.05, 0.03, -0.7])
+    q = model.rigid_coordinates(Kinematics(cfg).inverse(p), p) + 1e-3 * rng.normal(size=model.n_coordinates)
+    model.mass_matrix_and_forces(q, np.zeros_like(q))
+    assert np.abs(other.constraints(q)).max() > 1e-5  # off the closure: Phi is not zero
+    assert np.array_equal(model.constraints(q), other.constraints(q))
+    assert np.array_equal(model.constraint_jacobian(q), other.constraint_jacobian(q))

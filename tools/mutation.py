@@ -14,8 +14,9 @@ Usage::
 
 MODULE is a path below src/flexrobot as listed in tools/mutation.toml (default: all of them). Sessions are
 kept in ``.mutation/`` and resumed; a module whose source changed starts again. ``--sample N`` runs a
-random (seeded) sample of N mutants of each module; ``--retest-survivors`` runs the survivors again (after
-new tests were written); ``--report`` only prints the table of the sessions so far. The table (killed /
+random (seeded) sample of N mutants of each module, the same sample for the same source (a resumed session
+keeps its N when none is given); ``--retest-survivors`` runs the survivors again (after new tests were
+written); ``--report`` only prints the table of the sessions so far. The table (killed /
 total per module) goes to stdout and ``.mutation/report.md``, the survivors' diffs to
 ``.mutation/survivors/<module>.txt``. Columns: mutants (of the kept operators, outside the decorators of
 ``skip_decorators``), run (of them, so far),
@@ -104,8 +105,8 @@ def _session(module: str, tests: list[str], settings: dict, sample: int | None, 
     """Create (or resume) the module's session; returns its database and configuration paths.
 
     The mutants of the kept operators are put in a seeded random order; ``sample`` N runs the first N of that
-    order (the others are marked skipped until a larger N asks for them), None runs them all. Results already
-    obtained are kept.
+    order (the others are marked skipped until a larger N asks for them); None: the N of the session's last
+    sample if it had one, else all of them (a new session has none). Results already obtained are kept.
     """
     from cosmic_ray.work_db import WorkDB, WorkResultStorage, use_db
     from cosmic_ray.work_item import WorkerOutcome, WorkResult
@@ -129,10 +130,16 @@ def _session(module: str, tests: list[str], settings: dict, sample: int | None, 
         "excluded-modules = []\n"
         f'test-command = "{_test_command(tests)}"\n'
         '[cosmic-ray.distributor]\nname = "local"\n')
+    sample_path = WORK / f"{key}.sample"
     if fresh or not db_path.exists() or not stamp.exists() or stamp.read_text() != digest:
         db_path.unlink(missing_ok=True)
+        sample_path.unlink(missing_ok=True)
         _cosmic_ray("init", str(cfg_path), str(db_path), env=env)
         stamp.write_text(digest)
+    if sample is not None:
+        sample_path.write_text(str(sample))
+    elif sample_path.exists():  # a resumed session keeps its sample (e.g. --retest-survivors alone)
+        sample = int(sample_path.read_text())
     keep = _kept_filter(settings, source)
     keep_operator = re.compile("|".join(f"(?:{op})" for op in settings["operators"]))
     skipped = WorkResult(worker_outcome=WorkerOutcome.SKIPPED, output="operator not kept or not in the sample")
@@ -140,7 +147,10 @@ def _session(module: str, tests: list[str], settings: dict, sample: int | None, 
         items = sorted(db.work_items, key=lambda w: w.job_id)
         # the seeded order of the kept operators' mutants, then the decorators' left out (the samples of the
         # sessions measured before skip_decorators keep their order)
-        kept = [w for w in items if all(keep_operator.match(m.operator_name) for m in w.mutations)]
+        # in the mutants' own order (position, operator, occurrence), not Cosmic Ray's job ids (random per init),
+        # so that a new session of the same source draws the same sample
+        kept = sorted((w for w in items if all(keep_operator.match(m.operator_name) for m in w.mutations)),
+                      key=lambda w: [(m.start_pos, m.operator_name, m.occurrence) for m in w.mutations])
         random.Random(settings["seed"]).shuffle(kept)
         kept = [w for w in kept if keep(w)]
         chosen = {w.job_id for w in (kept if sample is None else kept[:sample])}

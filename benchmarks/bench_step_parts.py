@@ -2,8 +2,8 @@
 
 Prints (asserts nothing) CPU microseconds per call (``time.process_time`` over ``--calls`` calls in one numba
 loop, the minimum of ``--repeat`` such loops, one core) at a real state (the prescribed-drive circle after
-0.2 s, h = 1 ms, unloaded) for rigid, full FE 2 / 4 / 8 / 16 elements and Craig-Bampton 2 / 4 modes on 4
-elements: the model's evaluation of M, F, Phi, Phi_q (``system._evaluate_kernel``), the iteration matrix's
+0.2 s, h = 1 ms, unloaded) for the models of ``bench_dynamics.CASES`` (rigid, full FE 2 / 4 / 8 / 16 elements,
+Craig-Bampton 2 / 4 modes on 4 elements and 4 modes on 2): the model's evaluation of M, F, Phi, Phi_q (``system._evaluate_kernel``), the iteration matrix's
 tangent K_t, C_t (``system.tangent_stiffness_damping_kernel``, once per factorisation), one Newton correction
 (``stepper._correct``: residual and structured solve), and a whole step (``Stepper.advance`` over 300 steps),
 with the Newton iterations and factorisations per step:
@@ -28,15 +28,8 @@ from flexrobot.stepper import Stepper, _correct  # noqa: E402
 from flexrobot.system import _evaluate_kernel, tangent_stiffness_damping_kernel  # noqa: E402
 from flexrobot.trajectories import smooth_circle  # noqa: E402
 
-CASES = (  # label, elements, modes, rigid
-    ("rigid", 4, 0, True),
-    ("full FE, 2 elements", 2, 0, False),
-    ("full FE, 4 elements (default)", 4, 0, False),
-    ("full FE, 8 elements", 8, 0, False),
-    ("full FE, 16 elements", 16, 0, False),
-    ("CB 2 modes, 4 elements", 4, 2, False),
-    ("CB 4 modes, 4 elements", 4, 4, False),
-)
+from bench_dynamics import CASES  # noqa: E402  (label, elements, modes, rigid: the same models as make bench)
+
 STEPS = 300
 
 

@@ -275,10 +275,11 @@ _UNITS = {"m": "m", "J": "J", "Nm": "N m", "s": "s", "rad": "rad", "kg": "kg"}
 
 
 def write_netcdf(ds, path) -> None:
-    """Write a dataset whose coordinates are all dimension coordinates (as :meth:`Results.to_xarray` makes) to a
-    NetCDF4 file with h5netcdf's own API: the file that ``ds.to_netcdf(path, engine="h5netcdf")`` writes, as
-    xarray reads it back (floats with a NaN ``_FillValue``, strings variable-length UTF-8), in half the time
-    (xarray's encoding layer skipped; a sweep writes one per case).
+    """Write a dataset whose coordinates are all dimension coordinates (as :meth:`Results.to_xarray` and
+    :func:`~flexrobot.sweep.collect` make) to a NetCDF4 file with h5netcdf's own API: the file that
+    ``ds.to_netcdf(path, engine="h5netcdf")`` writes, as xarray reads it back (floats with a NaN ``_FillValue``,
+    strings variable-length UTF-8), in half the time (xarray's encoding layer skipped; a sweep writes one per
+    case). The one writer of the package's NetCDF files.
 
     Parameters
     ----------

@@ -35,7 +35,7 @@ import numpy as np
 from .control.registry import controller_spec
 from .errors import FlexrobotError, SimulationError
 from .metrics import tail_rms_mm
-from .results import Results
+from .results import Results, write_netcdf
 from .control.pid import default_pid_candidates
 from .runs import (Run, RunSpec, cached_pretrained_weights, flexible_tau0_samples, network, pid_candidate_cost,
                    record_training_run)
@@ -321,7 +321,7 @@ def sweep(out_dir, base: RunSpec, gains: dict | None = None, workers: int | None
     grid = cases(base, gains, **axes)
     run_cases(out, [spec for _, spec in grid], workers, scheduler, progress)
     dataset = collect(out, grid)
-    dataset.to_netcdf(out / "sweep.nc", engine="h5netcdf")
+    write_netcdf(dataset, out / "sweep.nc")
     return dataset
 
 

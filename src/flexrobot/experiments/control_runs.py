@@ -25,6 +25,7 @@ from ..dynamics import PrescribedDriveRun
 from ..errors import SimulationError
 from ..control.excitation import validation_trajectory
 from ..control.asmnn import DEFAULT_HIDDEN_UNITS
+from ..results import write_netcdf
 from ..runs import T_PID_TUNE_S, T_RECORD_S, RunSpec, Scenario, record_training_run, tune_pid_gains
 from ..sweep import cases, collect, run_cases
 from ..trajectories import paper_circle
@@ -289,7 +290,7 @@ class ControlRuns:
         specs = {spec.key(): spec for grid in groups.values() for _, spec in grid}
         run_cases(self.dir, specs.values(), self.workers, progress=self.progress)
         for name, grid in groups.items():
-            collect(self.dir, grid).to_netcdf(self.dir / f"{name}.nc", engine="h5netcdf")
+            write_netcdf(collect(self.dir, grid), self.dir / f"{name}.nc")
         self._ensured = True
         self.stats["wall_s"] += time.perf_counter() - wall0
         self.stats["cases"] += len(specs)

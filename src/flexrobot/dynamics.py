@@ -11,7 +11,7 @@ Two ways to drive the robot (issue 2):
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, NamedTuple
 
 import numpy as np

@@ -25,7 +25,7 @@ import hashlib
 import json
 import math
 import pickle
-from dataclasses import asdict, dataclass, field, fields, is_dataclass, replace
+from dataclasses import asdict, dataclass, field, is_dataclass, replace
 
 import numpy as np
 

@@ -45,9 +45,7 @@ def test_config_show_is_the_default_robot_and_loads_back(tmp_path, capsys):
 ])
 @pytest.mark.slow
 def test_bad_config_is_one_line_and_exit_code_2(tmp_path, capsys, edit, message):
-    run(["config", "--show"], capsys)
-    text = subprocess.run([sys.executable, "-m", "flexrobot.cli", "config", "--show"], capture_output=True,
-                          text=True).stdout.replace(*edit)
+    text = run(["config", "--show"], capsys)[1].replace(*edit)
     path = tmp_path / "bad.toml"
     path.write_text(text)
     code, _, err = run(["ik", "0.1", "0", "-0.7", "--config", str(path)], capsys)

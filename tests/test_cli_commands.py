@@ -129,11 +129,12 @@ def test_linearize_as_text_prints_the_requested_poles(capsys):
 
 
 # -- compare and paper -------------------------------------------------------------------------------------
-@pytest.mark.slow  # ~10 s: two rigid, two flexible, the mesh study's three and the paper circle's runs
+@pytest.mark.slow  # ~2.5 s: two rigid, two flexible, the mesh study's three and the paper circle's runs
 def test_compare_writes_its_table_and_figures(tmp_path, capsys):
     pytest.importorskip("exudyn")
     out = tmp_path / "cmp"
-    code, stdout, err = run(["compare", "--t-end", "0.01", "--loads", "0", "--out", str(out)], capsys)
+    code, stdout, err = run(["compare", "--t-end", "0.01", "--loads", "0", "--workers", "1", "--out", str(out)],
+                            capsys)
     assert code == 0, err
     text = (out / "compare.md").read_text()
     assert stdout.startswith(text) and f"wrote {out}/compare.md" in stdout

@@ -51,14 +51,15 @@ def test_rigid_multipliers_equal_virtual_work_torques():
     assert np.all(np.abs(res.tau_Nm - tau_vw).max(axis=0) < 1e-5 * rms)
 
 
-@pytest.mark.slow
 def test_rigid_forward_dynamics_with_inverse_dynamics_torques_returns_the_trajectory():
     tr = smooth_circle()
     rigid = RigidModel(CFG)
     plant = RobotPlant(CFG, tr.position(0.0), rigid=True)
+    times = np.arange(1, 3501) * 1e-3  # each step's end t_k, where a callable torque is evaluated
+    tau = rigid.torques_task_batch(*tr.states(times))
     worst = 0.0
-    for k in range(1, 3501):
-        plant.advance(k * 1e-3, lambda t: rigid.torques_task(*tr.state(t)))
+    for k, t in enumerate(times):
+        plant.advance(t, tau[k])
         worst = max(worst, np.abs(plant.measure().platform_m - tr.position(plant.t)).max())
     assert worst < 1e-6
 

@@ -108,3 +108,64 @@ def test_the_writer_gives_the_file_xarray_writes(tmp_path):
         assert list(a.variables) == list(b.variables)
         assert b["tau_Nm"].encoding["_FillValue"] != b["tau_Nm"].encoding["_FillValue"]   # NaN, as xarray's
         assert b["axis"].values.tolist() == ["x", "y", "z"] and b["drive"].dtype == a["drive"].dtype
+    assert hdf5_layout(tmp_path / "ours.nc") == hdf5_layout(tmp_path / "xarray.nc")
+
+
+def hdf5_layout(path) -> dict:
+    """Every object of a NetCDF4 file at the HDF5 level, as NetCDF-C reads it: per dataset its dtype, shape, fill
+    value, creation-order tracking and attributes with their HDF5 types (the dimension scales it is attached to by name, the datasets
+    referencing a scale as (name, axis) pairs); the root's attributes (``_NCProperties``: a fixed-length string, its
+    version field)."""
+    import h5py
+
+    def value(v):  # NaN equal to NaN
+        return repr(v.tolist() if hasattr(v, "tolist") else v)
+
+    def attributes(obj):
+        out = {}
+        for key, v in obj.attrs.items():
+            if key == "DIMENSION_LIST":
+                v = [f[refs[0]].name for refs in v]
+            elif key == "REFERENCE_LIST":
+                v = sorted((f[ref].name, int(axis)) for ref, axis in v)
+            out[key] = (obj.attrs.get_id(key).dtype.str, value(v))
+            if key == "_NCProperties":  # the writer's name and versions differ
+                out[key] = (out[key][0][:2], value(v.split(b",")[0]))
+        return out
+
+    with h5py.File(path, "r") as f:
+        plist = f.id.get_create_plist()
+        layout = {"/": (plist.get_link_creation_order(), plist.get_attr_creation_order(), attributes(f))}
+        for name, dset in f.items():
+            layout[name] = (dset.dtype.str, dset.shape, value(dset.fillvalue), dset.is_scale,
+                            dset.id.get_create_plist().get_attr_creation_order(), attributes(dset))
+    return layout
+
+
+def test_the_writer_writes_a_sweeps_dataset_as_xarray_does(tmp_path):
+    """A sweep's dataset (string coordinates, 2-D string and float variables, a NaN): the same file, to
+    xarray and at the HDF5 level."""
+    import xarray as xr
+
+    from flexrobot.results import write_netcdf
+
+    ds = xr.Dataset(
+        {"max_dev_mm": (("controller", "load", "axis"), np.arange(12.0).reshape(2, 2, 3), {"units": "mm"}),
+         "status": (("controller", "load"), np.array([["ok", "diverged"], ["ok", "ok"]])),
+         "wall_s": (("controller", "load"), np.array([[1.5, np.nan], [0.5, 2.0]]))},
+        coords={"controller": ["pid", "asmnn"], "load": [0.0, 3.0], "axis": ["x", "y", "z"]},
+        attrs={"title": "sweep", "cases": 4})
+    ds.to_netcdf(tmp_path / "xarray.nc", engine="h5netcdf")
+    write_netcdf(ds, tmp_path / "ours.nc")
+    with xr.open_dataset(tmp_path / "ours.nc", engine="h5netcdf") as b:
+        xr.testing.assert_identical(ds, b.load())
+    assert hdf5_layout(tmp_path / "ours.nc") == hdf5_layout(tmp_path / "xarray.nc")
+
+
+def test_the_writer_refuses_a_dimension_without_coordinate(tmp_path):
+    import xarray as xr
+
+    from flexrobot.results import write_netcdf
+
+    with pytest.raises(ValueError, match="dimension 'sample' has no coordinate"):
+        write_netcdf(xr.Dataset({"x": (("sample",), np.zeros(3))}), tmp_path / "bare.nc")

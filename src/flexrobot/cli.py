@@ -374,7 +374,7 @@ def cmd_compare(args):
     check_run_size(args.t_end, 1e-3, coordinate_count(_load_default()))
     out = _out_dir(args, ("compare.md",))
     (out / "figures").mkdir(exist_ok=True)
-    text = compare_experiment(out, t_end_s=args.t_end, loads=tuple(args.loads))
+    text = compare_experiment(out, t_end_s=args.t_end, loads=tuple(args.loads), workers=args.workers)
     atomic_write(out / "compare.md", text)
     print(text)
     print(f"wrote {out}/compare.md and figures in {out}/figures")
@@ -576,6 +576,8 @@ def build_parser() -> argparse.ArgumentParser:
                                     "against the tolerances, and a mesh study on both sides."))
     p.add_argument("--t-end", type=T_END, default=3.5, help="simulated time in s (default 3.5)")
     p.add_argument("--loads", type=LOAD, nargs="+", default=[0.0, 3.0, 5.0], help="payload factors (default 0 3 5)")
+    p.add_argument("--workers", type=WORKERS, default=None, metavar="N",
+                   help="worker processes of the runs (default: all cores; 1: in this process)")
     p.add_argument("--out", required=True, metavar="DIR", help=_out_help(("compare.md",)))
     p.set_defaults(func=cmd_compare)
 

@@ -97,6 +97,21 @@ def test_circle_with_a_stop_ramp_ends_at_rest_after_whole_turns():
         CircleTrajectory(ramp_s=0.5, stop_ramp_s=0.5, duration_s=0.9)
 
 
+@pytest.mark.parametrize("circle", [
+    paper_circle(), smooth_circle(),
+    CircleTrajectory(ramp_s=0.5, stop_ramp_s=0.4, duration_s=np.pi + 0.45, start_angle_rad=0.3),
+    CircleTrajectory(radius_m=0.05, omega_rad_s=-3.0, center_xy_m=(0.02, -0.01), duration_s=2.0),  # abrupt stop
+], ids=["paper", "smooth", "stop-ramp", "abrupt-stop"])
+def test_circle_states_at_once_are_its_states_one_by_one(circle):
+    """The vectorised states against the scalar state on a grid through every regime (start ramp, full rate,
+    stop ramp, the end itself, at rest after it), to rounding."""
+    times = np.concatenate([np.linspace(0.0, 4.0, 801), [0.5, 2.0, np.pi + 0.05, np.pi + 0.45]])
+    at_once = circle.states(times)
+    one_by_one = [np.array([circle.state(t)[j] for t in times]) for j in range(3)]
+    for a, b in zip(at_once, one_by_one):
+        np.testing.assert_allclose(a, b, rtol=0.0, atol=1e-14)
+
+
 # -- the Trajectory protocol: a user's subclass goes everywhere --------------------------------------
 class UserCircle(Trajectory):
     """A user's trajectory in a few lines: the smooth-start circle written out by hand."""

@@ -19,14 +19,13 @@ from numba import njit
 
 from .envelope import Envelope
 from .errors import SimulationError
-from .fem.geometric import geometric_energy
 from .chain import chains_from_config
 from .integrators import IntegratorState, kkt_matrix
 from .kinematics import Kinematics
 from .results import STATES_EVERY_S, Results
 from .sensors import Measurement, strain_output
 from .stepper import Stepper, constraint_errors
-from .system import RobotModel
+from .system import RobotModel, strain_energy_kernel
 
 
 class ConstrainedSystem:
@@ -757,27 +756,6 @@ ELASTIC_OUTPUTS = tuple([name for i in (1, 2, 3) for name in
 
 
 @njit(cache=True)
-def strain_energy_kernel(q, starts, n_elastic, stiffness, rows, nonzeros, parameters, geometric):
-    """The driven links' strain energy (J): per chain 1/2 eta^T K eta (+ the geometric part when ``geometric``),
-    eta = q[start:start + n_elastic], the sum of :meth:`FlexibleLinkModel.strain_energy_J` over the chains in one
-    call (the same terms, summed in the same order as q @ K @ q)."""
-    u = 0.0
-    for start in starts:
-        eta = q[start:start + n_elastic]
-        linear = 0.0
-        for k in range(n_elastic):
-            w = 0.0
-            for j in range(n_elastic):
-                w += eta[j] * stiffness[j, k]
-            linear += w * eta[k]
-        link = 0.5 * linear
-        if geometric:
-            link += geometric_energy(rows, nonzeros, parameters, np.ascontiguousarray(eta))
-        u += link
-    return u
-
-
-@njit(cache=True)
 def elastic_outputs_kernel(qs, tip_disp, n_chain, axes, rotation_start, out):
     """The columns of :data:`ELASTIC_OUTPUTS` (N, 15) for coordinates ``qs`` (N, n): per chain the norm and the
     global components of the driven link's tip deflection, then the platform's Cardan angles (see
@@ -1078,13 +1056,6 @@ class RobotPlant:
         self._strain_rows = strain_output(self.model) if self.model.n_elastic else None
         self._tip_disp, self._axes = _tip_disp(self.model), _axes(self.chains)
         self._outputs = np.empty((1, len(ELASTIC_OUTPUTS)))
-        link = self.model.link
-        geo = link.geometric
-        self._strain_energy_terms = (
-            np.array([sl.start for sl in self.model.elastic_slices()], dtype=np.int64), link.n_coordinates,
-            np.ascontiguousarray(link.stiffness, dtype=float), np.zeros((1, 1)) if geo is None else geo.rows,
-            np.zeros((1, 1), dtype=np.int64) if geo is None else geo.row_nonzeros,
-            np.zeros(4) if geo is None else geo.parameters, geo is not None)
         self._rest = None  # (p0, q, v, acc, lambda, holding torques) of the last equilibrium
         self.reset(p0)
 
@@ -1194,7 +1165,7 @@ class RobotPlant:
         elastic_outputs_kernel(self.state.q[None], self._tip_disp, self.model.n_chain, self._axes,
                                self.model.rotation_slice.start, self._outputs)
         out = dict(zip(ELASTIC_OUTPUTS, self._outputs[0].tolist()))
-        out["strain_energy_J"] = strain_energy_kernel(self.state.q, *self._strain_energy_terms)
+        out["strain_energy_J"] = self.model.strain_energy_J(self.state.q)
         return out
 
     def compiled(self, period_s: float):
@@ -1224,7 +1195,7 @@ class RobotPlant:
         measure = (self.model.drive_indices.astype(np.int64), int(self.model.platform_slice.start),
                    np.ascontiguousarray(rows, dtype=float))
         outputs = (self._tip_disp, int(self.model.n_chain), self._axes, int(self.model.rotation_slice.start),
-                   *self._strain_energy_terms)
+                   *self.model.strain_energy_terms)
 
         def finish(k_first, status):
             if k_first is not None:

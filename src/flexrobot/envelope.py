@@ -116,8 +116,8 @@ class Envelope:
 
     def check_model(self, t: float, model, q, torque_Nm, trajectory):
         """:meth:`check` for a :class:`~flexrobot.system.RobotModel` at coordinates ``q`` following
-        ``trajectory``; the strain energy is the model's own (``model.energy``, with geometric stiffening
-        when the model has it).
+        ``trajectory``; the strain energy is the model's own (``model.strain_energy_J``, with geometric
+        stiffening when the model has it).
 
         Parameters
         ----------
@@ -148,8 +148,7 @@ class Envelope:
         p, desired = q[model.platform_slice], trajectory.position(t)
         if not model.n_elastic:
             return self._check(t, torque_Nm, p, desired, None, None)
-        strain = float(model.energy(q, np.zeros_like(q))["strain_J"])
-        self._check(t, torque_Nm, p, desired, model.tip_deflection(q), strain)
+        self._check(t, torque_Nm, p, desired, model.tip_deflection(q), model.strain_energy_J(q))
 
     @staticmethod
     def _within(t, what, unit, value, limit, key):

@@ -735,6 +735,4 @@ class RigidModel:
         array([[-13.6 , -11.57, -11.57],
                [-13.03, -12.92, -10.79]])
         """
-        states = [trajectory.state(t) for t in times_s]
-        p, p_dot, p_ddot = (np.array([st[j] for st in states], dtype=float).reshape(-1, 3) for j in range(3))
-        return self.torques_task_batch(p, p_dot, p_ddot)
+        return self.torques_task_batch(*trajectory.states(np.asarray(times_s, dtype=float).reshape(-1)))

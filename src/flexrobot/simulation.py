@@ -390,11 +390,11 @@ class _CompiledLoop:
 
     def desired_positions(self, trajectory):
         """P_d (n, 3) at the plant's times: the reference's table if it follows this very trajectory (the same
-        function of time), else the trajectory's positions one by one."""
+        function of time), else the trajectory's positions (its ``states``)."""
         reference = self.reference
         if getattr(reference, "trajectory", None) is trajectory and hasattr(reference, "table"):
             return reference.table(self.plant_times)[3]
-        return np.array([trajectory.position(t) for t in self.plant_times]).reshape(-1, 3)
+        return np.asarray(trajectory.states(self.plant_times)[0], dtype=float).reshape(-1, 3)
 
     def run(self, trajectory, disturbance, envelope, bar):
         """All periods, chunk by chunk; raises what the Python loop raises, the log kept up to there."""

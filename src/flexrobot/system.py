@@ -52,7 +52,7 @@ from .bodies.platform import (PlatformModel, cardan_rate_matrix_into, cardan_rot
                               platform_dynamics_into)
 from .bodies.rigid_link import RodModel
 from .chain import chains_from_config
-from .fem.geometric import axial_forces_into, element_force_into, geometric_tangent_into
+from .fem.geometric import axial_forces_into, element_force_into, geometric_energy, geometric_tangent_into
 
 #: the Newton matrix's geometric stiffness is refreshed when an element's axial force has changed by more than
 #: this fraction of EI / L_e^2 (its stiffness then moves by ~0.1 % of the element's bending stiffness)
@@ -606,6 +606,27 @@ def _as_vector(x) -> np.ndarray:
     return np.ascontiguousarray(x, dtype=np.float64)
 
 
+@njit(cache=True)
+def strain_energy_kernel(q, starts, n_elastic, stiffness, rows, nonzeros, parameters, geometric):
+    """The driven links' strain energy (J): per chain 1/2 eta^T K eta (+ the geometric part when ``geometric``),
+    eta = q[start:start + n_elastic], the sum of :meth:`FlexibleLinkModel.strain_energy_J` over the chains in one
+    call (the same terms, summed in the same order as q @ K @ q)."""
+    u = 0.0
+    for start in starts:
+        eta = q[start:start + n_elastic]
+        linear = 0.0
+        for k in range(n_elastic):
+            w = 0.0
+            for j in range(n_elastic):
+                w += eta[j] * stiffness[j, k]
+            linear += w * eta[k]
+        link = 0.5 * linear
+        if geometric:
+            link += geometric_energy(rows, nonzeros, parameters, np.ascontiguousarray(eta))
+        u += link
+    return u
+
+
 @dataclass(frozen=True, eq=False)
 class RobotModel:
     """Constant description of the robot's equations (built once from a configuration: :meth:`from_config`).
@@ -653,6 +674,7 @@ class RobotModel:
     _sizes: tuple = field(init=False, repr=False, compare=False)
     _drive_index: np.ndarray = field(init=False, repr=False, compare=False)
     _kernel_data: tuple = field(init=False, repr=False, compare=False)
+    _strain_energy_terms: tuple = field(init=False, repr=False, compare=False)
     _scratch: RobotData = field(init=False, repr=False, compare=False)
     _memo: list = field(init=False, repr=False, compare=False)
 
@@ -661,6 +683,12 @@ class RobotModel:
         object.__setattr__(self, "_sizes", (ne, 3 + ne, 3 * (3 + ne) + 6))
         object.__setattr__(self, "_drive_index", np.arange(3) * (3 + ne))
         object.__setattr__(self, "_kernel_data", self._build_kernel_data())
+        geo = self.link.geometric
+        object.__setattr__(self, "_strain_energy_terms", (
+            np.array([sl.start for sl in self.elastic_slices()], dtype=np.int64), ne,
+            np.ascontiguousarray(self.link.stiffness, dtype=float), np.zeros((1, 1)) if geo is None else geo.rows,
+            np.zeros((1, 1), dtype=np.int64) if geo is None else geo.row_nonzeros,
+            np.zeros(4) if geo is None else geo.parameters, geo is not None))
         # placeholders for the outputs a wrapper does not ask the kernel for (never written), and its scalars
         object.__setattr__(self, "_scratch", RobotData(0, 0))
         # [(q bytes, Phi, Phi_q)] of the last evaluation that computed the constraints: the integrator and
@@ -1218,10 +1246,42 @@ class RobotModel:
         q, v = _as_vector(q), _as_vector(v)
         p = q[self.platform_slice]
         potential = data.gravity_potential_J - self.platform.mass_kg * float(self.gravity @ p)
-        strain = sum(self.link.strain_energy_J(q[s]) for s in self.elastic_slices())
+        strain = self.strain_energy_J(q)
         kinetic = 0.5 * float(v @ data.mass @ v)
         return {"kinetic_J": kinetic, "gravity_J": potential, "strain_J": strain,
                 "total_J": kinetic + potential + strain}
+
+    def strain_energy_J(self, q) -> float:
+        """The driven links' strain energy (J), in compiled code: the sum over the chains of
+        :meth:`FlexibleLinkModel.strain_energy_J` (1/2 eta^T K eta, plus the geometric part when the model has it).
+
+        Parameters
+        ----------
+        q : array_like (n,)
+            Coordinates.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> model = RobotModel.from_config(default_config())
+        >>> q = np.zeros(87); q[3:27] = 1e-5
+        >>> bool(np.isclose(model.strain_energy_J(q), model.link.strain_energy_J(q[3:27])))
+        True
+        """
+        return float(strain_energy_kernel(np.ascontiguousarray(q, dtype=np.float64), *self._strain_energy_terms))
+
+    @property
+    def strain_energy_terms(self) -> tuple:
+        """The constant arguments of :func:`strain_energy_kernel` after ``q``, in its order (chains' elastic
+        starts, their count, K, then the geometric stiffening's rows, row non-zeros, parameters and its switch).
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> len(RobotModel.from_config(default_config()).strain_energy_terms)
+        7
+        """
+        return self._strain_energy_terms
 
     def rigid_coordinates(self, theta: np.ndarray, p: np.ndarray) -> np.ndarray:
         """q for given joint angles and platform centre, no elastic deformation, R_P = I.

@@ -178,9 +178,7 @@ class Reference:
                           if round(float(t), _TIME_KEY_DECIMALS) not in self._table])
         if not len(times):
             return
-        states = [self.trajectory.state(t) for t in times]
-        p, p_dot, p_ddot = (np.array([np.asarray(s[j], dtype=float) for s in states]).reshape(-1, 3)
-                            for j in range(3))
+        p, p_dot, p_ddot = (np.asarray(a, dtype=float).reshape(-1, 3) for a in self.trajectory.states(times))
         kin = self.kinematics
         theta, theta_dot, theta_ddot = kin.joint_states(p, p_dot, p_ddot)
         jac = np.stack([np.linalg.inv(c.tip_jacobian(theta[:, i]))[:, 0, :] for i, c in enumerate(kin.chains)],

@@ -466,7 +466,7 @@ def _results(rec_t, rec_tau, rec_p, t_out, trajectory, info) -> Results:
     t_out = t_out[keep]
     tau_o = np.column_stack([np.interp(t_out, rt, tau[:, k]) for k in range(3)])
     p_o = np.column_stack([np.interp(t_out, rt, p[:, k]) for k in range(3)])
-    pd = np.array([trajectory.position(t) for t in t_out])
+    pd = np.asarray(trajectory.states(t_out)[0], dtype=float).reshape(-1, 3)
     return Results(t_s=t_out, tau_Nm=tau_o, p_m=p_o, pd_m=pd, info=info)
 
 

@@ -139,6 +139,17 @@ def ramped_time(t: float, ramp_s: float):
     return ramp_s * (2.5 * x**4 - 3.0 * x**5 + x**6), float(s), float(ds) / ramp_s
 
 
+def _ramped_times(t, ramp_s: float):
+    """:func:`ramped_time` at N times ``t`` (N,), vectorised: three arrays (N,)."""
+    if ramp_s <= 0.0:
+        return t, np.ones_like(t), np.zeros_like(t)
+    x = np.clip(t / ramp_s, 0.0, 1.0)
+    s, ds, _ = smooth_step(x)
+    after = t >= ramp_s
+    return (np.where(after, t - 0.5 * ramp_s, ramp_s * (2.5 * x**4 - 3.0 * x**5 + x**6)), np.where(after, 1.0, s),
+            np.where(after, 0.0, ds / ramp_s))
+
+
 #: Motion laws of rest-to-rest moves by name (the ``law`` key of a TOML segment).
 MOTION_LAWS = {"quintic": smooth_step}
 
@@ -198,6 +209,23 @@ class CircleTrajectory(Trajectory):
             raise TrajectoryError(f"circle: duration {self.duration_s:g} s is shorter than its ramps "
                                   f"({self.ramp_s:g} s + {self.stop_ramp_s:g} s)")
 
+    def _phases(self, t):
+        """Phase (rad), its rate (rad/s) and acceleration (rad/s^2) at the times ``t`` (N,)."""
+        w = self.omega_rad_s
+        tau, rate, accel = _ramped_times(t, self.ramp_s)
+        phase, rate, accel = w * tau, w * rate, w * accel
+        if self.duration_s is None:
+            return phase, rate, accel
+        end, ts = self.duration_s, self.stop_ramp_s
+        total = w * (end - 0.5 * self.ramp_s - 0.5 * ts)
+        tau_end, rate_end, accel_end = _ramped_times(end - t, ts)  # the start ramp mirrored in time
+        stopping = t > end - ts
+        stopped = stopping & (t >= end)
+        phase = np.where(stopped, total, np.where(stopping, total - w * tau_end, phase))
+        rate = np.where(stopped, 0.0, np.where(stopping, w * rate_end, rate))
+        accel = np.where(stopped, 0.0, np.where(stopping, -w * accel_end, accel))
+        return phase, rate, accel
+
     def _phase(self, t):
         w, tr = self.omega_rad_s, self.ramp_s
         if self.duration_s is not None and t > self.duration_s - self.stop_ramp_s:
@@ -230,6 +258,32 @@ class CircleTrajectory(Trajectory):
         p = np.array([self.center_xy_m[0] + r * c, self.center_xy_m[1] + r * s, self.height_m])
         v = np.array([-r * s * w, r * c * w, 0.0])
         acc = np.array([-r * (s * a + c * w * w), r * (c * a - s * w * w), 0.0])
+        return p, v, acc
+
+    def states(self, times):
+        """:meth:`state` at N times at once, vectorised (its numbers; :meth:`state` stays scalar code, 20x faster
+        for one time): three arrays (N, 3) (m, m/s, m/s^2).
+
+        Parameters
+        ----------
+        times : array_like
+            N times (s).
+
+        Examples
+        --------
+        >>> p, v, a = CircleTrajectory().states([0.0, np.pi / 4])
+        >>> p.round(9) + 0.0, v[0] + 0.0   # a quarter turn at 2 rad/s; 0.2 m/s along +y at the start
+        (array([[ 0.1,  0. , -0.7],
+               [ 0. ,  0.1, -0.7]]), array([0. , 0.2, 0. ]))
+        """
+        t = np.asarray(times, dtype=float).reshape(-1)
+        ph, w, a = self._phases(t)
+        ph = ph + self.start_angle_rad
+        c, s, r = np.cos(ph), np.sin(ph), self.radius_m
+        zero = np.zeros_like(t)
+        p = np.stack([self.center_xy_m[0] + r * c, self.center_xy_m[1] + r * s, np.full_like(t, self.height_m)], axis=1)
+        v = np.stack([-r * s * w, r * c * w, zero], axis=1)
+        acc = np.stack([-r * (s * a + c * w * w), r * (c * a - s * w * w), zero], axis=1)
         return p, v, acc
 
 

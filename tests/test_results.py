@@ -86,10 +86,12 @@ def test_the_fast_reader_gives_what_xarray_reads(tmp_path):
     assert fast.info == slow.info and (fast.info["status"], fast.info["stopped"]) == ("diverged", "t = 0.049 s: NaN")
 
 
-def test_the_writer_gives_the_file_xarray_writes(tmp_path):
-    """write_netcdf (h5netcdf's API) against xarray's to_netcdf of the same dataset, both read by xarray: the
-    same variables, dimensions, coordinates (strings included), attributes (the summary's str / int / float
-    entries) and values, NaN included; and the same encoding of the floats (a NaN _FillValue)."""
+@pytest.mark.parametrize("writer", ["Results.save", "write_netcdf"])
+def test_the_writer_gives_the_file_xarray_writes(tmp_path, writer):
+    """Results.save (the writer on the run's variables, no dataset) and write_netcdf (on the dataset) against
+    xarray's to_netcdf of the run's dataset, both read by xarray: the same variables, dimensions, coordinates
+    (strings included), attributes (the summary's str / int / float entries) and values, NaN included; the
+    same encoding of the floats (a NaN _FillValue); and the same file at the HDF5 level."""
     import xarray as xr
 
     from flexrobot.results import write_netcdf
@@ -101,7 +103,10 @@ def test_the_writer_gives_the_file_xarray_writes(tmp_path):
                   info={"status": "ok", "controller": "asmnn", "load_factor": 3.0, "seed": 7, "wall_s": 1.25})
     ds = res.to_xarray()
     ds.to_netcdf(tmp_path / "xarray.nc", engine="h5netcdf")
-    write_netcdf(ds, tmp_path / "ours.nc")
+    if writer == "write_netcdf":
+        write_netcdf(ds, tmp_path / "ours.nc")
+    else:
+        (res.save(tmp_path / "run", plots=False) / "results.nc").rename(tmp_path / "ours.nc")
     with xr.open_dataset(tmp_path / "xarray.nc", engine="h5netcdf") as a, \
             xr.open_dataset(tmp_path / "ours.nc", engine="h5netcdf") as b:
         xr.testing.assert_identical(a.load(), b.load())

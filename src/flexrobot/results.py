@@ -144,7 +144,8 @@ class Results:
         with atomic_file(out / "timeseries.csv") as tmp:
             np.savetxt(tmp, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
         with atomic_file(out / "results.nc") as tmp:
-            write_netcdf(self.to_xarray(), tmp)
+            coords, data, attrs = self._netcdf_variables()
+            _write_netcdf_variables(tmp, _dimension_order(data, coords), {**coords, **data}, attrs)
         if self.states:
             with atomic_file(out / "states.npz") as tmp:
                 with open(tmp, "wb") as fh:
@@ -174,9 +175,15 @@ class Results:
         """
         import xarray as xr
 
-        coords = {"t_s": ("t_s", self.t_s, {"units": "s", "long_name": "time"}),
-                  "drive": ("drive", [1, 2, 3], {"long_name": "chain (drive) number"}),
-                  "axis": ("axis", ["x", "y", "z"], {"long_name": "global axis"})}
+        coords, data, attrs = self._netcdf_variables()
+        return xr.Dataset(data, coords=coords, attrs=attrs)
+
+    def _netcdf_variables(self):
+        """The coordinates, data variables (each ``name: (dims, values, attrs)``, as ``xarray.Dataset`` takes
+        them) and global attributes of :meth:`to_xarray`'s dataset and of ``results.nc``."""
+        coords = {"t_s": (("t_s",), self.t_s, {"units": "s", "long_name": "time"}),
+                  "drive": (("drive",), np.array([1, 2, 3]), {"long_name": "chain (drive) number"}),
+                  "axis": (("axis",), np.array(["x", "y", "z"]), {"long_name": "global axis"})}
         data = {
             "tau_Nm": (("t_s", "drive"), self.tau_Nm, {"units": "N m", "long_name": "drive torque about +t_i"}),
             "p_m": (("t_s", "axis"), self.p_m, {"units": "m", "long_name": "platform centre"}),
@@ -189,7 +196,7 @@ class Results:
         attrs = {"summary": json_text(summary), "conventions": "flexrobot results: SI units, see 'units'"}
         attrs.update({k: v for k, v in json_safe(summary).items()
                       if isinstance(v, (str, int, float)) and not isinstance(v, bool)})
-        return xr.Dataset(data, coords=coords, attrs=attrs)
+        return coords, data, attrs
 
     @classmethod
     def from_xarray(cls, ds) -> "Results":
@@ -275,10 +282,11 @@ _UNITS = {"m": "m", "J": "J", "Nm": "N m", "s": "s", "rad": "rad", "kg": "kg"}
 
 
 def write_netcdf(ds, path) -> None:
-    """Write a dataset whose coordinates are all dimension coordinates (as :meth:`Results.to_xarray` and
-    :func:`~flexrobot.sweep.collect` make) to a NetCDF4 file, with h5py: the file that
-    ``ds.to_netcdf(path, engine="h5netcdf")`` writes, in a fifth of the time (a sweep writes one per case, and
-    h5netcdf's bookkeeping costs about 5 ms per variable). The one writer of the package's NetCDF files.
+    """Write a dataset whose coordinates are all dimension coordinates (as :func:`~flexrobot.sweep.collect`
+    makes) to a NetCDF4 file, with h5py: the file that ``ds.to_netcdf(path, engine="h5netcdf")`` writes, in a
+    fifth of the time (h5netcdf's bookkeeping costs about 5 ms per variable). The one writer of the package's
+    NetCDF files (:meth:`Results.save` hands it its variables without building the dataset: importing xarray
+    costs a command about a second).
 
     The layout is NetCDF4's on HDF5 (NetCDF Users Guide, "NetCDF-4 format"; as h5netcdf and netCDF-C write it):
     each dimension a coordinate dataset made an HDF5 dimension scale (``CLASS``, ``NAME``) with its
@@ -302,21 +310,37 @@ def write_netcdf(ds, path) -> None:
     >>> xr.open_dataset(path, engine="h5netcdf")["tau_Nm"].attrs["units"]
     'N m'
     """
+    variables = {name: (ds[name].dims, ds[name].values, ds[name].attrs) for name in [*ds.coords, *ds.data_vars]}
+    _write_netcdf_variables(path, list(ds.sizes), variables, ds.attrs)
+
+
+def _dimension_order(data: dict, coords: dict) -> list:
+    """The dimensions in the order xarray numbers them: first use among the data variables, then the coordinates."""
+    order = {}
+    for dims, _, _ in [*data.values(), *coords.values()]:
+        order.update(dict.fromkeys(dims))
+    return list(order)
+
+
+def _write_netcdf_variables(path, dimensions: list, variables: dict, attrs: dict) -> None:
+    """:func:`write_netcdf`'s file from its parts: the dimensions in id order, the variables
+    (``name: (dims, values, attrs)``, in file order, the dimension coordinates among them) and the global
+    attributes."""
     import h5py
 
-    dim_ids = {name: i for i, name in enumerate(ds.sizes)}
-    bare = [name for name in dim_ids if name not in ds.coords]
+
+    dim_ids = {name: i for i, name in enumerate(dimensions)}
+    bare = [name for name in dim_ids if name not in variables]
     if bare:
         raise ValueError(f"write_netcdf: dimension {bare[0]!r} has no coordinate")
     properties = f"version=2,flexrobot={_version()},hdf5={h5py.version.hdf5_version},h5py={h5py.__version__}"
     with h5py.File(path, "w", track_order=True) as f:
         f.attrs["_NCProperties"] = np.array(properties, dtype=h5py.string_dtype("ascii", len(properties)))
-        for key, value in ds.attrs.items():
+        for key, value in attrs.items():
             f.attrs[key] = _netcdf_attribute(value)
         scales = {}
-        for name in [*ds.coords, *ds.data_vars]:
-            var = ds[name]
-            values = var.values
+        for name, (dims, values, var_attrs) in variables.items():
+            values = np.asarray(values)
             if values.dtype.kind == "U":
                 dset = f.create_dataset(name, data=values.astype(object), dtype=h5py.string_dtype(), track_order=True)
             else:
@@ -326,14 +350,14 @@ def write_netcdf(ds, path) -> None:
                 dset.make_scale(name)
                 scales[name] = dset
             else:
-                for axis, dim in enumerate(var.dims):
+                for axis, dim in enumerate(dims):
                     dset.dims[axis].attach_scale(scales[dim])
-            if var.dims:  # a coordinate's own id; on a data variable its first dimension's, as netCDF-C writes it
-                dset.attrs["_Netcdf4Dimid"] = np.int32(dim_ids[var.dims[0]])
-                dset.attrs["_Netcdf4Coordinates"] = np.array([dim_ids[d] for d in var.dims], dtype=np.int32)
+            if dims:  # a coordinate's own id; on a data variable its first dimension's, as netCDF-C writes it
+                dset.attrs["_Netcdf4Dimid"] = np.int32(dim_ids[dims[0]])
+                dset.attrs["_Netcdf4Coordinates"] = np.array([dim_ids[d] for d in dims], dtype=np.int32)
             if values.dtype.kind == "f":
                 dset.attrs["_FillValue"] = np.array([np.nan], dtype=values.dtype)
-            for key, value in var.attrs.items():
+            for key, value in var_attrs.items():
                 dset.attrs[key] = _netcdf_attribute(value)
 
 

@@ -83,8 +83,22 @@ def test_batch_precomputation_equals_the_nodes(ref):
     one.precompute(3 * DT)
     assert sorted(one.state()["tau0"]) == list(range(12))  # node by node, nothing twice
     given = Tau0Table.from_samples(ref, BatchModel(), DT, np.ones((3, 3)))
-    given.precompute(5 * DT)  # given samples are never recomputed from the model
+    given.precompute(5 * DT)  # given samples are never recomputed from the model; their inertias in one batch
     np.testing.assert_array_equal(given(2 * DT), np.ones(3))
+    assert sorted(given.state()["inertia"]) == [0, 1, 2]  # up to the last sample, whatever t_end_s
+    for k in range(3):
+        np.testing.assert_allclose(given.inertia(k * DT), one.inertia(k * DT), rtol=1e-14)
+
+
+def test_at_is_the_table_point_by_point(ref):
+    """at() (the compiled loop's tables) batches what it needs and gives __call__'s and inertia()'s values."""
+    times = np.array([0.0, 2.5 * DT, 4 * DT, 7.2 * DT])
+    for make in (lambda m: Tau0Table(ref, m, DT), lambda m: Tau0Table.from_samples(ref, m, DT, np.ones((5, 3)))):
+        tau, inertia = make(BatchModel()).at(times)
+        one = make(AngleModel())
+        for i, t in enumerate(times):
+            np.testing.assert_allclose(tau[i], one(t), rtol=1e-13)
+            np.testing.assert_allclose(inertia[i], one.inertia(t), rtol=1e-14)
 
 
 def test_state_and_load_hand_the_table_over(ref):

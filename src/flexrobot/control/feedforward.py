@@ -206,8 +206,8 @@ class Tau0Table:
 
     def precompute(self, t_end_s: float) -> None:
         """Evaluate the grid from 0 to ``t_end_s`` (inclusive) now: in one batch (the reference's
-        ``tabulate``, the model's ``drive_dynamics_batch``) if the model offers it and the values are not given
-        samples, else node by node (given samples: their inertias).
+        ``tabulate``, the model's ``drive_dynamics_batch``) if the model offers it, else node by node; of given
+        samples (:meth:`from_samples`) only their inertias.
 
         Parameters
         ----------
@@ -229,9 +229,13 @@ class Tau0Table:
         >>> len(table.state()["tau0"])   # t_k = 0, 1, ..., 10 ms
         11
         """
-        ks = [k for k in range(int(np.ceil(t_end_s / self.dt_s)) + 1) if k not in self._values]
+        last = int(np.ceil(t_end_s / self.dt_s))
+        if self._last is None:
+            ks = [k for k in range(last + 1) if k not in self._values]
+        else:
+            ks = [k for k in range(min(last, self._last) + 1) if k not in self._inertia]
         batch = getattr(self.model, "drive_dynamics_batch", None)
-        if batch is None or not ks or self._last is not None:
+        if batch is None or not ks:
             for k in ks:
                 self._node(k)
             return
@@ -240,9 +244,12 @@ class Tau0Table:
         joint = [self.reference.joint(t) for t in times]
         theta, theta_dot, theta_ddot = (np.array([j[i] for j in joint]) for i in range(3))
         inertia, h = batch(theta, theta_dot)
-        tau = (inertia @ theta_ddot[..., None])[..., 0] + h
+        if self._last is None:
+            tau = (inertia @ theta_ddot[..., None])[..., 0] + h
+            for i, k in enumerate(ks):
+                self._values[k] = tau[i]
         for i, k in enumerate(ks):
-            self._values[k], self._inertia[k] = tau[i], inertia[i]
+            self._inertia[k] = inertia[i]
 
     def at(self, times_s):
         """tau_0 (n, 3), N m, and M0(theta_d) (n, 3, 3), kg m^2, at each of ``times_s`` (s): the values of
@@ -267,6 +274,8 @@ class Tau0Table:
         (True, (2, 3, 3))
         """
         times = np.asarray(times_s, dtype=float).ravel()
+        if len(times):
+            self.precompute(float(times.max()) + self.dt_s)  # the interpolation's right node too
         tau = np.array([self(t) for t in times]).reshape(-1, 3)
         inertia = np.array([self.inertia(t) for t in times]).reshape(-1, 3, 3)
         return tau, inertia

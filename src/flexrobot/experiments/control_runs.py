@@ -405,7 +405,7 @@ class ControlRuns:
         spec = replace(self.base, controller="pid-ff", feedforward=feedforward)
         table = Run(spec).feedforward_table(Memory(str(self.dir / "cache"), verbose=0))
         t = np.arange(int(round(spec.t_end_s / spec.step_s)) + 1) * spec.step_s
-        return t, np.array([table(tk) for tk in t])
+        return t, table.at(t)[0]
 
     def recording(self, load: float, mass_error: float = MASS_ERROR, trajectory=None) -> dict:
         """The pretraining recording of the ASMNN on the robot with payload ``load`` (see

@@ -1,10 +1,12 @@
-"""The Exudyn cross-check section gives the same text on one worker and on two: its prescribed-drive runs are
-independent and each runs single-threaded."""
+"""The Exudyn cross-check section gives the same text on one worker and with its runs started earlier on a
+worker of their own (as ``make paper`` runs it): its prescribed-drive runs are independent and each runs
+single-threaded; a pool of workers keeps the calls' order."""
 
 import pytest
 
 from flexrobot.experiments import compare
 from flexrobot.experiments.control_runs import FAST
+from flexrobot.experiments.report import CROSS_CHECK, cross_check_sizes, write_report
 
 
 def without_wall_times(markdown: str) -> str:
@@ -26,13 +28,26 @@ def test_the_wall_column_is_blanked_and_nothing_else():
     assert without_wall_times(table) == "| robot |·|\n|---|·|\n| paper |·|\n\n| a | b |\n| 1.5 | 2 |"
 
 
-@pytest.mark.slow  # two worker processes start and load the kernels (about 7 s)
-def test_the_exudyn_cross_check_is_the_same_on_one_and_two_workers(tmp_path):
+@pytest.mark.slow  # a worker process starts and loads the kernels (about 6 s)
+def test_the_exudyn_cross_check_is_the_same_on_one_worker_and_in_the_background(tmp_path):
     pytest.importorskip("exudyn")
     (tmp_path / "figures").mkdir()
-    sizes = dict(t_end_s=FAST.t_model_s, loads=FAST.cross_check_loads, meshes=FAST.cross_check_meshes,
-                 sag_meshes=FAST.sag_meshes)
+    sizes = cross_check_sizes(FAST)
     serial = compare.compare_experiment(tmp_path, workers=1, **sizes)
-    parallel = compare.compare_experiment(tmp_path, workers=2, **sizes)
+    # as make paper runs it: the report starts the runs on a worker of their own before its sections
+    report = write_report(tmp_path / "report", only=CROSS_CHECK, fast=True, workers=2, progress=False).read_text()
+    background = report[report.index("## Cross-check"):]
     assert "| 3 | flexible | off |" in serial and "### Mesh convergence" in serial
-    assert without_wall_times(parallel) == without_wall_times(serial)
+    assert without_wall_times(background) == without_wall_times(serial)
+
+
+def test_parallel_runs_on_two_workers_keep_the_order():
+    calls = [(pow, (2, n)) for n in range(6)]
+    assert compare.parallel_runs(calls, workers=2) == compare.parallel_runs(calls, workers=1) == [1, 2, 4, 8, 16, 32]
+
+
+def test_background_calls_refuse_other_calls():
+    pending = compare.BackgroundCalls([(divmod, (7, 2))])
+    with pytest.raises(ValueError, match="not the calls that were started"):
+        pending.results([(divmod, (7, 3))])
+    pending.close()  # again: nothing left to stop

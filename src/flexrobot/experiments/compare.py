@@ -183,6 +183,46 @@ def parallel_runs(calls, workers: int | None = None) -> list:
         return Parallel(n_jobs=workers or -1)(delayed(_single_threaded)(func, *args) for func, args in calls)
 
 
+class BackgroundCalls:
+    """Calls started at once on one worker process of their own while this process goes on, their values
+    collected later in order: ``make paper`` computes the cross-check's runs this way during the other
+    sections, on the core that the report's serial parts leave idle. Each call runs with one BLAS and OpenMP
+    thread, as in :func:`parallel_runs` (the same values).
+
+    Parameters
+    ----------
+    calls : sequence of (callable, tuple)
+        Module-level functions and their arguments.
+
+    Examples
+    --------
+    >>> pending = BackgroundCalls([(divmod, (7, 2)), (max, (3, 9))])
+    >>> pending.results([(divmod, (7, 2)), (max, (3, 9))])
+    [(3, 1), 9]
+    """
+
+    def __init__(self, calls):
+        from joblib.externals.loky import ProcessPoolExecutor
+
+        self.calls = list(calls)
+        self._executor = ProcessPoolExecutor(max_workers=1)
+        self._futures = [self._executor.submit(_single_threaded, func, *args) for func, args in self.calls]
+
+    def results(self, calls) -> list:
+        """The values of ``calls`` (waiting for them), which must be the calls started, in their order; the
+        worker is then stopped."""
+        try:
+            if list(calls) != self.calls:
+                raise ValueError("BackgroundCalls.results: not the calls that were started")
+            return [future.result() for future in self._futures]
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        """Stop the worker, also in the middle of a call (an interrupted report)."""
+        self._executor.shutdown(wait=False, kill_workers=True)
+
+
 def _plot(c: Comparison, path):
     fig, axes = subplots(3, 2, figsize=(11, 7), sharex=True)
     for i in range(3):
@@ -297,9 +337,41 @@ def _row(c: Comparison, stiffening: str) -> str:
             + f" | {c.wall_ours_s:.1f} / {c.wall_exudyn_s:.1f} | {'yes' if c.passed else '**no**'} |")
 
 
+def _cases(loads, linear_too: bool, mesh_load, meshes):
+    """The section's compared cases (load, rigid, elements, stiffening, paper circle): its table, the mesh
+    study and the paper-circle rows, each once."""
+    table = [case for load in loads for case in
+             [(load, True, ELEMENTS, True, False), (load, False, ELEMENTS, True, False)]
+             + ([(load, False, ELEMENTS, False, False)] if linear_too and load > 0 else [])]
+    study = [] if mesh_load is None else [(mesh_load, False, n, True, False) for n in meshes]
+    return list(dict.fromkeys(table + study + _paper_cases(mesh_load)))
+
+
+def _paper_cases(mesh_load):
+    return [] if mesh_load is None else [(mesh_load, False, n, gs, True)
+                                         for n, gs in ((ELEMENTS, False), (ELEMENTS, True), (2 * ELEMENTS, True))]
+
+
+def cross_check_calls(t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: bool = True,
+                      mesh_load: float | None = 3.0, meshes=(4, 8, 16), sag_meshes=(2, 4, 8, 16)) -> list:
+    """The runs of :func:`compare_experiment` with these arguments, as (function, arguments) calls, the
+    longest first (so that a pool's workers end together): its compared cases, then the static sags.
+
+    Examples
+    --------
+    >>> calls = cross_check_calls(loads=(0,), mesh_load=None, sag_meshes=(2,))
+    >>> [(func.__name__, args) for func, args in calls]
+    [('_compare_job', (0, 3.5, False, 8, True, False)), ('_compare_job', (0, 3.5, True, 8, True, False)), ('_static_sag', (3.0, 2))]
+    """
+    calls = [(_compare_job, (load, t_end_s, rigid, n, gs, pc))
+             for load, rigid, n, gs, pc in _cases(loads, linear_too, mesh_load, meshes)]
+    calls += [(_static_sag, (3.0, n)) for n in sag_meshes]
+    return sorted(calls, key=lambda call: -_cost(call))
+
+
 def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: bool = True,
                        mesh_load: float | None = 3.0, meshes=(4, 8, 16), sag_meshes=(2, 4, 8, 16),
-                       workers: int | None = None) -> str:
+                       workers: int | None = None, pending: BackgroundCalls | None = None) -> str:
     """Report section: our model against Exudyn (issues 4 and 9), with and without geometric stiffening.
 
     Parameters
@@ -321,6 +393,8 @@ def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: b
     workers : int, optional
         Worker processes of the runs, every case of every table in one pool
         (:func:`parallel_runs`; default: all cores, 1: one after the other).
+    pending : BackgroundCalls, optional
+        The runs (:func:`cross_check_calls` of the same arguments), started earlier; None: run them here.
 
     Returns
     -------
@@ -349,20 +423,12 @@ def compare_experiment(out, t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: b
              "| load k | model | geometric stiffening | Δτ / RMS τ, chains 1-3 (rigid: RMS, flexible: max) | max Δp (m) | "
              "max Δdeviation / peak, X/Y/Z | wall ours / Exudyn (s) | within tolerance |",
              "|---|---|---|---|---|---|---|---|"]
-    # every case of the section (load, rigid, elements, stiffening, paper circle), then the sag rows
-    table = [case for load in loads for case in
-             [(load, True, ELEMENTS, True, False), (load, False, ELEMENTS, True, False)]
-             + ([(load, False, ELEMENTS, False, False)] if linear_too and load > 0 else [])]
-    study = [] if mesh_load is None else [(mesh_load, False, n, True, False) for n in meshes]
-    paper = [] if mesh_load is None else [(mesh_load, False, n, gs, True)
-                                          for n, gs in ((ELEMENTS, False), (ELEMENTS, True), (2 * ELEMENTS, True))]
-    cases = list(dict.fromkeys(table + study + paper))
-    calls = [(_compare_job, (load, t_end_s, rigid, n, gs, pc)) for load, rigid, n, gs, pc in cases]
-    calls += [(_static_sag, (3.0, n)) for n in sag_meshes]
-    order = sorted(range(len(calls)), key=lambda i: -_cost(calls[i]))   # the longest first: the pool ends together
-    values = dict(zip(order, parallel_runs([calls[i] for i in order], workers)))
-    done = {case: values[i] for i, case in enumerate(cases)}
-    sags = [values[len(cases) + j] for j in range(len(sag_meshes))]
+    calls = cross_check_calls(t_end_s, loads, linear_too, mesh_load, meshes, sag_meshes)
+    values = dict(zip(calls, parallel_runs(calls, workers) if pending is None else pending.results(calls)))
+    done = {case: values[_compare_job, (case[0], t_end_s, *case[1:])]
+            for case in _cases(loads, linear_too, mesh_load, meshes)}
+    sags = [values[_static_sag, (3.0, n)] for n in sag_meshes]
+    paper = _paper_cases(mesh_load)
     for load in loads:
         c = done[load, True, ELEMENTS, True, False]
         _plot(c, fig_dir / f"compare_rigid_k{load:g}.png")

@@ -15,7 +15,17 @@ from . import compare, control, model, vibration, vibration_control
 from .control_runs import FAST, FULL, ControlRuns
 
 
-def sections(out, progress: bool = True, fast: bool = False, workers: int | None = None):
+#: The title of the cross-check's section (its runs may start before the other sections: :func:`write_report`).
+CROSS_CHECK = "cross-check: Exudyn"
+
+
+def cross_check_sizes(settings) -> dict:
+    """The cross-check's arguments (:func:`~flexrobot.experiments.compare.compare_experiment`) in ``settings``."""
+    return dict(t_end_s=settings.t_model_s, loads=settings.cross_check_loads, meshes=settings.cross_check_meshes,
+                sag_meshes=settings.sag_meshes)
+
+
+def sections(out, progress: bool = True, fast: bool = False, workers: int | None = None, pending=None):
     """(title, function(out) -> markdown) of every experiment, in report order; the control sections share one
     :class:`ControlRuns` (their cases, computed as sweeps into ``out/sweeps``).
 
@@ -31,6 +41,8 @@ def sections(out, progress: bool = True, fast: bool = False, workers: int | None
     workers : int, optional
         Worker processes of the sweeps and of the cross-check's prescribed-drive runs (default: the
         machine's cores).
+    pending : BackgroundCalls, optional
+        The cross-check's runs, started already (:func:`write_report`).
 
     Examples
     --------
@@ -51,9 +63,8 @@ def sections(out, progress: bool = True, fast: bool = False, workers: int | None
         *[(title, partial(func, runs=runs)) for title, func in vibration.SECTIONS],
         *[(title, partial(func, runs=runs)) for title, func in vibration_control.SECTIONS],
         ("claims: the paper's claims beside our measured answers", partial(control.claims_section, runs=runs)),
-        ("cross-check: Exudyn", partial(compare.compare_experiment, t_end_s=t_model, loads=settings.cross_check_loads,
-                                        meshes=settings.cross_check_meshes, sag_meshes=settings.sag_meshes,
-                                        workers=workers)),
+        (CROSS_CHECK, partial(compare.compare_experiment, **cross_check_sizes(settings), workers=workers,
+                              pending=pending)),
     ]
 
 
@@ -71,7 +82,9 @@ def write_report(out_dir, only=None, progress: bool = True, fast: bool = False, 
     fast : bool
         The fast configuration (see :func:`sections`; ``flexrobot paper --fast``), said in the report's header.
     workers : int, optional
-        Worker processes of the sweeps (default: the machine's cores).
+        Worker processes of the sweeps (default: the machine's cores). With more than one, the cross-check's
+        runs start at once on a worker of their own and run while the other sections do (their wall times
+        in its table are then those of a shared machine); with one, every section runs in turn.
 
     Examples
     --------
@@ -86,15 +99,22 @@ def write_report(out_dir, only=None, progress: bool = True, fast: bool = False, 
     out = Path(out_dir)
     (out / "figures").mkdir(parents=True, exist_ok=True)
     parts = []
-    todo = [(t, f) for t, f in sections(out, progress, fast, workers) if only is None or only in t]
     wall0 = time.perf_counter()
-    for i, (title, func) in enumerate(todo):
-        if progress:
-            print(f"[{i + 1}/{len(todo)}] {title} ...", flush=True)
-        t0 = time.perf_counter()
-        parts.append(func(out))
-        if progress:
-            print(f"      done in {time.perf_counter() - t0:.1f} s", flush=True)
+    pending = None
+    if workers != 1 and (only is None or only in CROSS_CHECK):
+        pending = compare.BackgroundCalls(compare.cross_check_calls(**cross_check_sizes(FAST if fast else FULL)))
+    todo = [(t, f) for t, f in sections(out, progress, fast, workers, pending) if only is None or only in t]
+    try:
+        for i, (title, func) in enumerate(todo):
+            if progress:
+                print(f"[{i + 1}/{len(todo)}] {title} ...", flush=True)
+            t0 = time.perf_counter()
+            parts.append(func(out))
+            if progress:
+                print(f"      done in {time.perf_counter() - t0:.1f} s", flush=True)
+    finally:
+        if pending is not None:
+            pending.close()
     header = [
         "# flexrobot: reproduction of the paper's experiments",
         "",

@@ -210,7 +210,18 @@ class BackgroundCalls:
 
     def results(self, calls) -> list:
         """The values of ``calls`` (waiting for them), which must be the calls started, in their order; the
-        worker is then stopped."""
+        worker is then stopped.
+
+        Parameters
+        ----------
+        calls : sequence of (callable, tuple)
+            The calls, as given to the constructor (checked: a different list raises ValueError).
+
+        Examples
+        --------
+        >>> BackgroundCalls([(max, (3, 9))]).results([(max, (3, 9))])
+        [9]
+        """
         try:
             if list(calls) != self.calls:
                 raise ValueError("BackgroundCalls.results: not the calls that were started")
@@ -219,7 +230,14 @@ class BackgroundCalls:
             self.close()
 
     def close(self) -> None:
-        """Stop the worker, also in the middle of a call (an interrupted report)."""
+        """Stop the worker, also in the middle of a call (an interrupted report); again: nothing to do.
+
+        Examples
+        --------
+        >>> pending = BackgroundCalls([(max, (3, 9))])
+        >>> pending.close()
+        >>> pending.close()
+        """
         self._executor.shutdown(wait=False, kill_workers=True)
 
 
@@ -356,6 +374,11 @@ def cross_check_calls(t_end_s: float = 3.5, loads=(0, 3, 5), linear_too: bool = 
                       mesh_load: float | None = 3.0, meshes=(4, 8, 16), sag_meshes=(2, 4, 8, 16)) -> list:
     """The runs of :func:`compare_experiment` with these arguments, as (function, arguments) calls, the
     longest first (so that a pool's workers end together): its compared cases, then the static sags.
+
+    Parameters
+    ----------
+    t_end_s, loads, linear_too, mesh_load, meshes, sag_meshes
+        As :func:`compare_experiment`'s.
 
     Examples
     --------

@@ -20,7 +20,18 @@ CROSS_CHECK = "cross-check: Exudyn"
 
 
 def cross_check_sizes(settings) -> dict:
-    """The cross-check's arguments (:func:`~flexrobot.experiments.compare.compare_experiment`) in ``settings``."""
+    """The cross-check's arguments (:func:`~flexrobot.experiments.compare.compare_experiment`) in ``settings``.
+
+    Parameters
+    ----------
+    settings : Settings
+        The report's configuration (:data:`~flexrobot.experiments.control_runs.FULL` or ``FAST``).
+
+    Examples
+    --------
+    >>> cross_check_sizes(FULL)["loads"]
+    (0, 3, 5)
+    """
     return dict(t_end_s=settings.t_model_s, loads=settings.cross_check_loads, meshes=settings.cross_check_meshes,
                 sag_meshes=settings.sag_meshes)
 

@@ -761,6 +761,7 @@ def vibration_blocks(run: "Run", needs, memory=None, params=None) -> dict:
     out = {}
     if "payload" in needs:
         out["regressor"] = Tau0Table(run.reference, PayloadRegressor(nominal, run.kinematics))
+        out["regressor"].precompute(run.spec.t_end_s)
     if "deflection" in needs:
         out["compensation"] = _cached(memory, deflection_compensation)(nominal, run.reference.trajectory, run.spec.t_end_s)
     if "friction" in needs:

@@ -56,6 +56,37 @@ def test_offsets_are_linear_in_the_payload():
     assert np.max(np.abs(direct)) > 1e-4
 
 
+def test_offsets_and_their_derivatives_are_the_blend_of_the_two_splines():
+    """offset() evaluates the blended cubic itself; against scipy's natural splines through the two solves'
+    grid values, at the knots, between them, at the end, and held outside [0, t_end]."""
+    from scipy.interpolate import CubicSpline
+
+    comp = DeflectionCompensation(default_config().with_fem(elements=1), Circle(), t_end_s=0.1, grid_s=0.025)
+    splines = [CubicSpline(comp.times_s, o, axis=0, bc_type="natural") for o in comp.offsets_rad]
+    for mass_kg in (0.0, 20.0, 54.0, 70.0):  # 70 kg: extrapolated beyond the reference mass
+        w = mass_kg / comp.reference_mass_kg
+        for t in (0.0, 0.0125, 0.025, 0.061, comp.t_end_s):
+            for d, value in enumerate(comp.offset(t, mass_kg)):
+                expected = (1.0 - w) * splines[0](t, d) + w * splines[1](t, d)
+                np.testing.assert_allclose(value, expected, rtol=1e-12, atol=1e-15)  # rad, rad/s, rad/s^2
+    late, early = comp.offset(0.2, 20.0), comp.offset(-0.1, 20.0)
+    np.testing.assert_allclose(late[0], comp.offset(comp.t_end_s, 20.0)[0], rtol=1e-14)
+    np.testing.assert_allclose(early[0], comp.offset(0.0, 20.0)[0], rtol=1e-14)
+    assert not np.any(late[1]) and not np.any(late[2]) and not np.any(early[1])
+    assert np.max(np.abs(comp.offset(0.061, 20.0)[1])) > 1e-6  # a moving point: rates that can be wrong
+
+
+class Circle(Trajectory):
+    """A 5 cm circle at 10 rad/s about POINT: offsets that change along the grid."""
+
+    name = "circle"
+
+    def state(self, t):
+        c, s = np.cos(10.0 * t), np.sin(10.0 * t)
+        return (POINT + 0.05 * np.array([c, s, 0.0]), 0.5 * np.array([-s, c, 0.0]),
+                -5.0 * np.array([c, s, 0.0]))
+
+
 class _Offsets:
     """A stand-in compensation: o(t) = a + b t^2 per drive, its rate and acceleration (rad, rad/s, rad/s^2)."""
 

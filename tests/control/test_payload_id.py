@@ -21,6 +21,21 @@ def test_regressor_is_the_payload_weight_on_the_drives():
     np.testing.assert_allclose(y, np.linalg.solve(jac.T, -cfg.gravity), rtol=1e-9, atol=1e-9)
 
 
+def test_regressor_in_batch_is_the_regressor_sample_by_sample():
+    """The batch (a Tau0Table's precomputation) against torques() and mass_matrix() at moving states."""
+    cfg = default_config()
+    regressor, kin = PayloadRegressor(cfg), Kinematics(cfg)
+    rng = np.random.default_rng(4)
+    theta1 = np.array([kin.inverse(np.array([0.03, -0.02, -0.7]) + rng.normal(0, 0.02, 3))[:, 0] for _ in range(5)])
+    theta1_dot, theta1_ddot = rng.normal(0, 1.0, (5, 3)), rng.normal(0, 5.0, (5, 3))
+    d_inertia, d_h = regressor.drive_dynamics_batch(theta1, theta1_dot)
+    for k in range(5):
+        np.testing.assert_allclose(d_inertia[k] @ theta1_ddot[k] + d_h[k],
+                                   regressor.torques(theta1[k], theta1_dot[k], theta1_ddot[k]), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(d_inertia[k], regressor.mass_matrix(theta1[k]), rtol=1e-12, atol=1e-14)
+    assert np.abs(d_h[:, :] - regressor.drive_dynamics_batch(theta1, 0 * theta1_dot)[1]).max() > 1e-3  # rates count
+
+
 @pytest.mark.slow
 def test_identified_mass_converges_on_the_rigid_plant():
     """The plant is the rigid model with a 32.4 kg payload (k = 3) the estimator's model does not know, moved by

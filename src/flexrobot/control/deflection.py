@@ -28,6 +28,7 @@ damping feedback.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from ..errors import FlexrobotError, SimulationError
 from ..kinematics import Kinematics
@@ -198,17 +199,30 @@ class DeflectionCompensation:
         >>> (compensation.offset(0.0, 10.8)[0] * 1e3).round(3)   # mrad: the sag of 5x the links' mass
         array([-0.299, -0.089, -0.089])
         """
-        t = min(max(float(t_s), 0.0), self.t_end_s)
-        w = float(mass_kg) / self.reference_mass_kg
-        held = float(t_s) > self.t_end_s or float(t_s) < 0.0
-        out = []
-        for d in range(3):
-            if d and held:
-                out.append(np.zeros(3))
-                continue
-            lo, hi = self._splines[0](t, d), self._splines[1](t, d)
-            out.append((1.0 - w) * lo + w * hi)
-        return tuple(out)
+        lo, hi = self._splines
+        out = np.empty((3, 3))
+        _blended_cubic(lo.x, lo.c, hi.c, float(t_s), float(mass_kg) / self.reference_mass_kg, out)
+        return out[0], out[1], out[2]
+
+
+@njit(cache=True)
+def _blended_cubic(knots, c_lo, c_hi, t_s, w, out):
+    """``out`` (3, 3): value, first and second derivative at ``t_s`` of (1 - w) lo + w hi, two piecewise cubics
+    on ``knots`` (scipy PPoly coefficients (4, n - 1, 3), descending powers); held (derivatives 0) outside
+    [knots[0], knots[-1]]."""
+    n = knots.shape[0]
+    t = min(max(t_s, knots[0]), knots[n - 1])
+    i = min(max(np.searchsorted(knots, t, side="right") - 1, 0), n - 2)  # knots[i] <= t < knots[i + 1]
+    h = t - knots[i]
+    held = t_s < knots[0] or t_s > knots[n - 1]
+    for j in range(3):
+        c0 = (1.0 - w) * c_lo[0, i, j] + w * c_hi[0, i, j]
+        c1 = (1.0 - w) * c_lo[1, i, j] + w * c_hi[1, i, j]
+        c2 = (1.0 - w) * c_lo[2, i, j] + w * c_hi[2, i, j]
+        c3 = (1.0 - w) * c_lo[3, i, j] + w * c_hi[3, i, j]
+        out[0, j] = ((c0 * h + c1) * h + c2) * h + c3
+        out[1, j] = 0.0 if held else (3.0 * c0 * h + 2.0 * c1) * h + c2
+        out[2, j] = 0.0 if held else 6.0 * c0 * h + 2.0 * c1
 
 
 class CompensatedReference:

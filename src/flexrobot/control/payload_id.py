@@ -103,6 +103,30 @@ class PayloadRegressor:
         """
         return self.unit.torques(theta1, theta1_dot, theta1_ddot) - self.unloaded.torques(theta1, theta1_dot, theta1_ddot)
 
+    def drive_dynamics_batch(self, theta1, theta1_dot):
+        """Y = dM theta1_ddot + dh for N samples at once: the differences (N, 3, 3) m^2 and (N, 3) N m/kg of the
+        two rigid models' batch (:meth:`RigidModel.drive_dynamics_batch`; a :class:`~.feedforward.Tau0Table` of
+        the regressor precomputes its grid with it).
+
+        Parameters
+        ----------
+        theta1, theta1_dot : array_like (N, 3)
+            Drive angles (rad), rates (rad/s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> regressor = PayloadRegressor(default_config())
+        >>> theta1 = regressor.unloaded.kin.inverse(np.array([0.1, 0.0, -0.7]))[:, 0]   # rad
+        >>> d_inertia, d_h = regressor.drive_dynamics_batch(theta1[None], np.zeros((1, 3)))
+        >>> bool(np.allclose(d_h[0], regressor.torques(theta1, np.zeros(3), np.zeros(3))))   # at rest: Y = dh
+        True
+        """
+        unit_inertia, unit_h = self.unit.drive_dynamics_batch(theta1, theta1_dot)
+        unloaded_inertia, unloaded_h = self.unloaded.drive_dynamics_batch(theta1, theta1_dot)
+        return unit_inertia - unloaded_inertia, unit_h - unloaded_h
+
     def mass_matrix(self, theta1) -> np.ndarray:
         """The payload's reduced inertia per kilogram, J_d^-T J_d^-1 (3, 3), m^2 (kg m^2 per kg).
 

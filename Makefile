@@ -16,7 +16,8 @@ $(STAMP): pyproject.toml
 
 # numba compiles each kernel into its on-disk cache (src/flexrobot/__pycache__) at its first call: about a
 # minute of CPU, paid by the first run of every process pool. Done once here, after the install (like the
-# build of a compiled extension), by the fast report, which calls every kernel the report and the tests use.
+# build of a compiled extension), by the fast report, which calls every kernel the report uses (the test suite
+# compiles a dozen more signatures at its first run: about 25 s, docs/testing.md).
 # A changed source file is recompiled at its next call, as always.
 $(COMPILED): $(STAMP)
 	rm -rf $(VENV)/precompile

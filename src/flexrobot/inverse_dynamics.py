@@ -357,8 +357,8 @@ class RigidModel:
         >>> m_d.diagonal().round(3), h_d.round(2)   # kg m^2; N m
         (array([0.657, 0.701, 0.701]), array([-14.14, -11.25, -11.25]))
         """
-        theta1 = np.asarray(theta1, dtype=float)
-        theta1_dot = np.asarray(theta1_dot, dtype=float)
+        theta1 = np.array(theta1, dtype=float)  # writable and C-contiguous: one kernel signature (sensors._vector)
+        theta1_dot = np.array(theta1_dot, dtype=float)
         key = (theta1.tobytes(), theta1_dot.tobytes())
         if key == self._state_key:
             return self._state_value
@@ -484,7 +484,7 @@ class RigidModel:
         """
         m_d, h_d = self.drive_dynamics(theta1, theta1_dot)
         tau = np.empty(3)
-        drive_torques_kernel(m_d, h_d, np.asarray(theta1_ddot, dtype=float), tau)
+        drive_torques_kernel(m_d, h_d, np.array(theta1_ddot, dtype=float), tau)
         return tau
 
     def drive_dynamics_batch(self, theta1, theta1_dot):

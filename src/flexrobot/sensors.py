@@ -210,7 +210,7 @@ class Sensors:
         >>> bool(np.allclose(meas.error_rad, reference.drive_jacobian(0.0) @ [0.0, 0.0, 1e-3]))
         True
         """
-        strain = None if true.strain is None else np.asarray(true.strain, dtype=float)
+        strain = None if true.strain is None else _vector(true.strain)
         n_strain = 0 if strain is None else len(strain)
         if n_strain > _MAX_GAUGES:
             raise FlexrobotError(f"sensors: {n_strain} strain gauges, at most {_MAX_GAUGES}")
@@ -297,7 +297,7 @@ class Sensors:
         if self.measurement == "encoders":
             return theta_d, theta_dot_d, theta_d, theta_dot_d, _NO_JACOBIAN
         p_d, p_dot_d = (_vector(x) for x in self.reference.task(t_s)[:2])
-        return theta_d, theta_dot_d, p_d, p_dot_d, np.asarray(self.reference.drive_jacobian(t_s), dtype=float)
+        return theta_d, theta_dot_d, p_d, p_dot_d, _vector(self.reference.drive_jacobian(t_s))
 
     def with_error(self, meas: Measurement) -> Measurement:
         """``meas`` with its tracking error (e, e_dot) in drive coordinates (module docstring).
@@ -349,7 +349,9 @@ _SIGMA_THETA, _SIGMA_P, _SIGMA_STRAIN, _SMOOTHING, _PERIOD, _STRAIN_SMOOTHING, _
 
 
 def _vector(x) -> np.ndarray:
-    return np.asarray(x, dtype=float)
+    """``x`` as a new writable C-contiguous float array: numba compiles a kernel once per array type, and a
+    read-only array (the reference's cache) or a strided view would be another type (another compilation)."""
+    return np.array(x, dtype=float)
 
 
 @njit(cache=True)

@@ -398,13 +398,13 @@ class ASMNN(SlidingModeController):
     def _network(self, t_s, e, e_dot, s, use_network, dt_s, x, tau_d) -> None:
         """:func:`network_kernel` on this controller's state (the trajectory part from the reference)."""
         if self.trajectory_input == "position":
-            p_d = np.asarray(self.reference.task(t_s)[0], dtype=float)
+            p_d = np.array(self.reference.task(t_s)[0], dtype=float)
             desired = (p_d, p_d, p_d)
         else:
             desired = self.reference.joint(t_s) if self.trajectory_input == "drive" else self.reference.task(t_s)
-            desired = tuple(np.asarray(d, dtype=float) for d in desired)
+            desired = tuple(np.array(d, dtype=float) for d in desired)  # writable copies: one kernel signature
         net = self.network
-        network_kernel(np.asarray(e, dtype=float), np.asarray(e_dot, dtype=float), np.asarray(s, dtype=float), *desired,
+        network_kernel(np.array(e, dtype=float), np.array(e_dot, dtype=float), np.array(s, dtype=float), *desired,
                        self.trajectory_input != "position", self.input_offset, self.input_scale, self._clip,
                        net.centers, net.widths, use_network, float(dt_s), self.gamma, self.leakage,
                        self._w_max, self.weights, self._w_dot, self._have_w_dot, x, self._h, tau_d)

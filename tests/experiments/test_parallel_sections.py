@@ -46,8 +46,12 @@ def test_parallel_runs_on_two_workers_keep_the_order():
     assert compare.parallel_runs(calls, workers=2) == compare.parallel_runs(calls, workers=1) == [1, 2, 4, 8, 16, 32]
 
 
-def test_background_calls_refuse_other_calls():
+def test_background_calls_refuse_other_calls_and_raise_a_call_s_exception():
     pending = compare.BackgroundCalls([(divmod, (7, 2))])
     with pytest.raises(ValueError, match="not the calls that were started"):
         pending.results([(divmod, (7, 3))])
     pending.close()  # again: nothing left to stop
+    pending = compare.BackgroundCalls([(divmod, (7, 2)), (divmod, (1, 0))])
+    with pytest.raises(ZeroDivisionError):
+        pending.results([(divmod, (7, 2)), (divmod, (1, 0))])
+    assert not pending._process.is_alive()

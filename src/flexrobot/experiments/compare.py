@@ -10,6 +10,7 @@ elements by default, and :func:`mesh_study` shows the gap closing with the mesh 
 
 from __future__ import annotations
 
+import signal
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -184,10 +185,11 @@ def parallel_runs(calls, workers: int | None = None) -> list:
 
 
 class BackgroundCalls:
-    """Calls started at once on one worker process of their own while this process goes on, their values
-    collected later in order: ``make paper`` computes the cross-check's runs this way during the other
+    """Calls started at once, one after the other, in a process of their own while this process goes on, their
+    values collected later in order: ``make paper`` computes the cross-check's runs this way during the other
     sections, on the core that the report's serial parts leave idle. Each call runs with one BLAS and OpenMP
-    thread, as in :func:`parallel_runs` (the same values).
+    thread, as in :func:`parallel_runs` (the same values). The process is spawned (a fresh interpreter), leaves
+    Ctrl-C to this one and is stopped by :meth:`close` (or when this process ends).
 
     Parameters
     ----------
@@ -202,15 +204,17 @@ class BackgroundCalls:
     """
 
     def __init__(self, calls):
-        from joblib.externals.loky import ProcessPoolExecutor
+        import multiprocessing
 
         self.calls = list(calls)
-        self._executor = ProcessPoolExecutor(max_workers=1)
-        self._futures = [self._executor.submit(_single_threaded, func, *args) for func, args in self.calls]
+        context = multiprocessing.get_context("spawn")
+        self._queue = context.SimpleQueue()
+        self._process = context.Process(target=_run_in_background, args=(self.calls, self._queue), daemon=True)
+        self._process.start()
 
     def results(self, calls) -> list:
         """The values of ``calls`` (waiting for them), which must be the calls started, in their order; the
-        worker is then stopped.
+        process is then stopped. A call's exception is raised here.
 
         Parameters
         ----------
@@ -225,12 +229,15 @@ class BackgroundCalls:
         try:
             if list(calls) != self.calls:
                 raise ValueError("BackgroundCalls.results: not the calls that were started")
-            return [future.result() for future in self._futures]
+            failed, value = self._queue.get()
+            if failed:
+                raise value
+            return value
         finally:
             self.close()
 
     def close(self) -> None:
-        """Stop the worker, also in the middle of a call (an interrupted report); again: nothing to do.
+        """Stop the process, also in the middle of a call (an interrupted report); again: nothing to do.
 
         Examples
         --------
@@ -238,7 +245,23 @@ class BackgroundCalls:
         >>> pending.close()
         >>> pending.close()
         """
-        self._executor.shutdown(wait=False, kill_workers=True)
+        if self._process.is_alive():
+            self._process.terminate()
+        self._process.join()
+
+
+def _run_in_background(calls, queue) -> None:
+    """:class:`BackgroundCalls`' process: every call in turn, then (failed, values or the exception) to ``queue``.
+    Ctrl-C is the parent's, which stops this process (interrupted here, a call would print its traceback)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        outcome = (False, [_single_threaded(func, *args) for func, args in calls])
+    except Exception as err:  # handed to the parent, which raises it where it waits for the values
+        outcome = (True, err)
+    try:
+        queue.put(outcome)
+    except Exception as err:  # an exception that does not pickle: its text
+        queue.put((True, RuntimeError(f"{type(outcome[1]).__name__}: {outcome[1]} ({err})")))
 
 
 def _plot(c: Comparison, path):

@@ -165,6 +165,11 @@ def test_the_writer_writes_a_sweeps_dataset_as_xarray_does(tmp_path):
     with xr.open_dataset(tmp_path / "ours.nc", engine="h5netcdf") as b:
         xr.testing.assert_identical(ds, b.load())
     assert hdf5_layout(tmp_path / "ours.nc") == hdf5_layout(tmp_path / "xarray.nc")
+    # the data's dimensions in another order than the coordinates': xarray numbers them by the data
+    other = xr.Dataset({"m": (("axis", "load"), np.zeros((3, 2)))}, coords={"load": [0.0, 3.0], "axis": ["x", "y", "z"]})
+    other.to_netcdf(tmp_path / "xarray2.nc", engine="h5netcdf")
+    write_netcdf(other, tmp_path / "ours2.nc")
+    assert hdf5_layout(tmp_path / "ours2.nc") == hdf5_layout(tmp_path / "xarray2.nc")
 
 
 def test_the_writer_refuses_a_dimension_without_coordinate(tmp_path):

@@ -144,8 +144,7 @@ class Results:
         with atomic_file(out / "timeseries.csv") as tmp:
             np.savetxt(tmp, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
         with atomic_file(out / "results.nc") as tmp:
-            coords, data, attrs = self._netcdf_variables()
-            _write_netcdf_variables(tmp, _dimension_order(data, coords), {**coords, **data}, attrs)
+            _write_netcdf_variables(tmp, *self._netcdf_variables())
         if self.states:
             with atomic_file(out / "states.npz") as tmp:
                 with open(tmp, "wb") as fh:
@@ -310,26 +309,24 @@ def write_netcdf(ds, path) -> None:
     >>> xr.open_dataset(path, engine="h5netcdf")["tau_Nm"].attrs["units"]
     'N m'
     """
-    variables = {name: (ds[name].dims, ds[name].values, ds[name].attrs) for name in [*ds.coords, *ds.data_vars]}
-    _write_netcdf_variables(path, list(ds.sizes), variables, ds.attrs)
+    def parts(names):
+        return {name: (ds[name].dims, ds[name].values, ds[name].attrs) for name in names}
+
+    _write_netcdf_variables(path, parts(ds.coords), parts(ds.data_vars), ds.attrs)
 
 
-def _dimension_order(data: dict, coords: dict) -> list:
-    """The dimensions in the order xarray numbers them: first use among the data variables, then the coordinates."""
-    order = {}
-    for dims, _, _ in [*data.values(), *coords.values()]:
-        order.update(dict.fromkeys(dims))
-    return list(order)
-
-
-def _write_netcdf_variables(path, dimensions: list, variables: dict, attrs: dict) -> None:
-    """:func:`write_netcdf`'s file from its parts: the dimensions in id order, the variables
-    (``name: (dims, values, attrs)``, in file order, the dimension coordinates among them) and the global
-    attributes."""
+def _write_netcdf_variables(path, coords: dict, data: dict, attrs: dict) -> None:
+    """:func:`write_netcdf`'s file from its parts, each variable ``name: (dims, values, attrs)``: the
+    coordinates, the data variables and the global attributes. The variables are written coordinates first;
+    the dimensions are numbered as xarray numbers them, in order of first use among the data variables, then
+    the coordinates."""
     import h5py
 
-
-    dim_ids = {name: i for i, name in enumerate(dimensions)}
+    variables = {**coords, **data}
+    dim_ids = {}
+    for dims, _, _ in [*data.values(), *coords.values()]:
+        for name in dims:
+            dim_ids.setdefault(name, len(dim_ids))
     bare = [name for name in dim_ids if name not in variables]
     if bare:
         raise ValueError(f"write_netcdf: dimension {bare[0]!r} has no coordinate")

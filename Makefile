@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 COMPILED := $(VENV)/.compiled
 
-.PHONY: test coverage paper bench mutation clean
+.PHONY: test coverage paper bench mutation clean clean-cache
 
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (set PYTHON=...)"; exit 2; }
@@ -18,7 +18,9 @@ $(STAMP): pyproject.toml
 # minute of CPU, paid by the first run of every process pool. Done once here, after the install (like the
 # build of a compiled extension), by the fast report, which calls every kernel the report uses (the test suite
 # compiles a dozen more signatures at its first run: about 25 s, docs/testing.md).
-# A changed source file is recompiled at its next call, as always.
+# A changed source file is recompiled at its next call, but numba does not see a change in a kernel of another
+# module that a cached kernel calls (the closed loop's kernel calls the laws' kernels): after editing one,
+# `make clean-cache` (or the tests compare a stale loop).
 $(COMPILED): $(STAMP)
 	rm -rf $(VENV)/precompile
 	$(BIN)/flexrobot paper --fast --workers 1 --quiet --out $(VENV)/precompile
@@ -50,3 +52,8 @@ bench: $(STAMP)
 
 clean:
 	rm -rf $(VENV) results
+
+# numba's on-disk caches of the package (recompiled at the next run, or by the compile step)
+clean-cache:
+	find src -name '*.nbi' -delete -o -name '*.nbc' -delete
+	rm -f $(COMPILED)

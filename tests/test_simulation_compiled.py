@@ -238,3 +238,62 @@ def test_a_signal_stops_the_compiled_loop_with_its_results():
     assert res.info["loop"] == "compiled" and res.summary()["status"] == "interrupted"
     assert 0 < len(res.t_s) < 30000 and len(res.t_s) % simulation.CHUNK_PERIODS == 0
     assert run.plant.t == pytest.approx(res.t_s[-1] + 1e-3)
+
+
+SPLIT = (("rate_split_hz", 30.0), ("rate_split_high", 0.5), ("payload_boost_max", 1.5))
+# asmnn-plus and its relatives (LAW_PLUS): every block in one case or another
+PLUS_CASES = {
+    # identification started from the sag (fused: the platform measured), compensation, strain-rate damping, network
+    "asmnn-plus": dict(controller="asmnn-plus", load=3.0, gains=(("weights", WEIGHTS),)),
+    # the error rate split with the payload boost, the encoders' error (no sag: the estimate starts at 0)
+    "split-encoders": dict(controller="asmnn-plus-no-damping", load=2.0, measurement="encoders",
+                           gains=(("weights", WEIGHTS),) + SPLIT),
+    # identification alone, no network, the platform's error
+    "smc-id": dict(controller="smc-id", load=3.0, measurement="platform"),
+    # a known payload (no estimator) for the feedforward and the compensation
+    "known-payload": dict(controller="asmnn-plus-no-id", load=3.0, gains=(("weights", WEIGHTS), ("payload_kg", 32.4))),
+}
+
+
+def _plus_state(controller):
+    """What an ASMNNPlus carries from one call to the next (and after the run)."""
+    est = controller.estimator
+    state = {name: getattr(controller, name) for name in ("weights", "_w_dot", "last_s", "_t_prev_s", "_have_w_dot",
+                                                          "_tau_held", "_tau_d_held", "_tau_d")}
+    state["payload_log"] = np.array(controller.payload_log)
+    if est is not None:
+        state.update(mass=est.mass_kg, r_f=est._r_f, y_f=est._y_f, last_t=est._last[0], last_theta=est._last[1],
+                     last_theta_dot=est._last[2])
+    if controller.rate_split is not None:
+        state["split"] = controller.rate_split.state
+    return state
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", list(PLUS_CASES))
+@pytest.mark.parametrize("own_reference", [True, False], ids=["controller-reference", "base-reference"])
+def test_the_plus_law_gives_the_python_loops_results(case, own_reference, monkeypatch):
+    """asmnn-plus's compiled law on both loops: the same results, payload estimate and state after the run; the sensors
+    reading the controller's compensated reference (as ``Run.run``) or the run's own (its drive angles do not move)."""
+    run = Run(RunSpec(t_end_s=T_END_S, **PLUS_CASES[case]))
+    reference = run.controller.reference if own_reference else run.reference
+    out = {}
+    for path in ("python", "compiled"):
+        with monkeypatch.context() as m:
+            if path == "python":
+                m.setattr(simulation, "_compiled_parts", lambda *args: None)
+            res = run.closed_loop(run.controller, reference, T_END_S)
+        out[path] = (res, _plus_state(run.controller), run.plant.state.q.copy())
+    (a, state_a, q_a), (b, state_b, q_b) = out["python"], out["compiled"]
+    assert_same_results(a, b)
+    assert len(b.t_s) == 80 and b.info["status"] == "ok"
+    np.testing.assert_array_equal(q_b, q_a)
+    assert list(state_a) == list(state_b)
+    for name, value in state_a.items():
+        np.testing.assert_array_equal(state_b[name], value, err_msg=name)
+    if run.controller.estimator is not None:  # the estimate moved, and is in the results
+        assert "payload_estimate_kg" in b.extra and np.ptp(b.extra["payload_estimate_kg"]) > 0.0
+    if case == "asmnn-plus" and own_reference:  # the drive references that move with the estimate matter
+        other = run.closed_loop(run.controller, run.reference, T_END_S)
+        # 0.079 N m apart at 80 ms (the offsets ramp in over 0.5 s)
+        assert other.info["loop"] == "compiled" and np.abs(other.tau_Nm - b.tau_Nm).max() > 0.04  # N m

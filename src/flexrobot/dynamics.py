@@ -855,10 +855,12 @@ def plant_measurement(model, strain_rows, state: IntegratorState) -> Measurement
     >>> m.t_s, m.platform_m, m.strain
     (0.5, array([ 0.1,  0. , -0.7]), None)
     """
-    idx, sl = model.drive_indices, model.platform_slice
-    strain = None if strain_rows is None else strain_rows @ state.q
-    return Measurement(t_s=state.t, theta1_rad=state.q[idx].copy(), theta1_dot_rad_s=state.v[idx].copy(),
-                       platform_m=state.q[sl].copy(), platform_dot_m_s=state.v[sl].copy(), strain=strain)
+    rows = np.zeros((0, model.n_coordinates)) if strain_rows is None else np.ascontiguousarray(strain_rows, dtype=float)
+    out = np.empty(12 + rows.shape[0])  # the compiled loop's kernel: the same numbers on both loops
+    plant_measure_kernel(np.ascontiguousarray(state.q, dtype=float), np.ascontiguousarray(state.v, dtype=float),
+                         np.asarray(model.drive_indices, dtype=np.int64), int(model.platform_slice.start), rows, out)
+    return Measurement(t_s=state.t, theta1_rad=out[0:3], theta1_dot_rad_s=out[3:6], platform_m=out[6:9],
+                       platform_dot_m_s=out[9:12], strain=None if strain_rows is None else out[12:])
 
 
 @njit(cache=True)

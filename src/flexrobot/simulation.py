@@ -36,7 +36,7 @@ from numba import njit
 from threadpoolctl import threadpool_limits
 
 from . import interrupt
-from .control.compiled import law_kernel
+from .control.compiled import law_kernel, plus_reference_kernel
 from .dynamics import _progress, plant_measure_kernel, plant_outputs_kernel
 from .envelope import Envelope
 from .errors import FlexrobotError, SimulationError
@@ -265,6 +265,8 @@ def closed_loop(plant: Plant, controller, sensors: Sensors, trajectory, t_end_s:
                       np.array(log["pd"]).reshape(-1, 3), _columns(log["out"]), log["snap_t"], log["snap"])
         else:
             arrays = compiled.log.arrays()
+            if compiled.law.outputs is not None:
+                arrays[4].update(compiled.law.outputs(compiled.log.rows))
         t, tau, p, pd, columns, snap_t, snap = arrays
         res = Results(t, tau, p, pd,
                       info={**(info or {}), "controller": getattr(controller, "name", type(controller).__name__),
@@ -339,10 +341,8 @@ _OK, _LAW_FAILED, _NONFINITE_TORQUE, _OUTSIDE, _STEP_FAILED = range(5)
 
 def _compiled_parts(plant, controller, sensors, n, period):
     """The compiled loop of this run (:class:`_CompiledLoop`) if the plant, the sensors and the controller each
-    offer a compiled form (``compiled``, not None) and the controller logs nothing of its own (``outputs``);
-    else None (the Python loop)."""
-    if getattr(controller, "outputs", None) is not None:
-        return None
+    offer a compiled form (``compiled``, not None) and the compiled law gives the controller's own time series
+    (``outputs``) if it has them; else None (the Python loop)."""
     offers = [getattr(x, "compiled", None) for x in (plant, sensors, controller)]
     if any(offer is None for offer in offers):
         return None
@@ -351,13 +351,16 @@ def _compiled_parts(plant, controller, sensors, n, period):
         return None
     times = period * np.arange(n)
     law = offers[2](times)
-    if law is None:
+    if law is None or (getattr(controller, "outputs", None) is not None and law.outputs is None):
         return None
     plant_times = (compiled_plant.steps_per_period * np.arange(n)) * compiled_plant.step_s
     n_strain = compiled_plant.measure[2].shape[0]
     sensor_args, sensors_finish = offers[1](plant_times, n_strain)
-    return _CompiledLoop(compiled_plant, sensor_args, sensors_finish, law, times, plant_times, period,
-                         getattr(sensors, "reference", None))
+    reference = getattr(sensors, "reference", None)
+    # the law's drive references move with it (a compensation at the estimated payload): sensors that read that
+    # reference see them move, others (another reference) do not
+    moves = law.reference is not None and reference is law.reference
+    return _CompiledLoop(compiled_plant, sensor_args, sensors_finish, law, times, plant_times, period, reference, moves)
 
 
 class _Log:
@@ -378,8 +381,9 @@ class _Log:
 class _CompiledLoop:
     """One run of :func:`_loop_kernel` in chunks of :data:`CHUNK_PERIODS`, and what it leaves behind."""
 
-    def __init__(self, plant, sensor_args, sensors_finish, law, times, plant_times, period, reference):
+    def __init__(self, plant, sensor_args, sensors_finish, law, times, plant_times, period, reference, moves):
         self.plant, self.sensor_args, self.sensors_finish, self.law = plant, sensor_args, sensors_finish, law
+        self.moves = bool(moves)
         self.times, self.plant_times, self.period, self.reference = times, plant_times, period, reference
         n = len(times)
         self.snapshot_every = max(1, int(round(STATES_EVERY_S / period)))
@@ -419,7 +423,8 @@ class _CompiledLoop:
                 interrupt.poll()
                 stop = min(n, k + CHUNK_PERIODS)
                 _loop_kernel(k, stop, self.period, steps, h, plant.step, plant.measure, plant.outputs,
-                             self.sensor_args, law.code, law.tables, law.params, law.state, law.nominal, dist,
+                             self.sensor_args, self.moves, law.code, law.tables, law.params, law.state, law.nominal,
+                             law.plus, dist,
                              log.pd, limits, int(envelope.every), int(envelope._calls), tips, strain,
                              self.snapshot_every, log.t, log.tau, log.p, log.out, log.snap, theta, result)
                 status, reached = int(result[_R_STATUS]), int(result[_R_PERIOD])
@@ -454,11 +459,12 @@ _R_STATUS, _R_PERIOD, _R_ROWS, _R_SNAPS, _R_CALLS, _R_LAST_ADVANCE, _R_STEP_STAT
 
 
 @njit(cache=True)
-def _loop_kernel(k_start, k_stop, period, steps, h, step, measure, outputs, sensor_args, code, tables, params, state,
-                 nominal, disturbance, pd, limits, envelope_every, envelope_calls, tips, strain_col, snapshot_every,
+def _loop_kernel(k_start, k_stop, period, steps, h, step, measure, outputs, sensor_args, moves, code, tables, params,
+                 state, nominal, plus, disturbance, pd, limits, envelope_every, envelope_calls, tips, strain_col, snapshot_every,
                  log_t, log_tau, log_p, log_out, log_snap, theta_failed, result):
     """Control periods k_start .. k_stop - 1 of the closed loop, in the order of :func:`_loop`: the plant's
-    measurement at t_k (plant time k steps h), the sensors' read, the controller's law at k T (``law_kernel``),
+    measurement at t_k (plant time k steps h), the sensors' read (against drive references that the law moves if
+    ``moves``, ``plus_reference_kernel``), the controller's law at k T (``law_kernel``),
     the log (t, tau, P, the plant's outputs; P_d given), the envelope's check every ``envelope_every`` calls,
     the snapshot every ``snapshot_every`` periods, the plant's steps over the period with the torque (plus the
     disturbance's row k) held. ``result`` (:data:`_RESULT`) tells where and why it stopped."""
@@ -476,9 +482,11 @@ def _loop_kernel(k_start, k_stop, period, steps, h, step, measure, outputs, sens
         t = k * period
         dt = 0.0 if k == 0 else t - (k - 1) * period
         plant_measure_kernel(q, v, drive_index, platform_start, strain_rows, true)
+        if moves:  # the sensors read a reference that moves with the law
+            plus_reference_kernel(code, k, t_plant, plus, theta_d[k], theta_dot_d[k])
         meas = sensors_kernel(mode, t_plant, true[0:3], true[3:6], true[6:9], true[9:12], true[12:], noise[k],
                               theta_d[k], theta_dot_d[k], p_d[k], p_dot_d[k], jac[k], parameters, filters)
-        status = law_kernel(code, k, t, dt, meas, tables, params, state, nominal, tau)
+        status = law_kernel(code, k, t, dt, meas, tables, params, state, nominal, plus, tau)
         result[_R_CALLS] = k + 1
         if status != 0:
             theta_failed[:] = meas[0:3]

@@ -35,6 +35,7 @@ rate filter, the hold and the amplifier lag the strain rate by about 60 degrees 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from ..errors import FlexrobotError
 from ..sensors import root_strain_matrix
@@ -534,6 +535,16 @@ def design_strain_damping(loop: SampledServoLoop, mode="first", gain: float | No
     return gain * direction, mode, limit, gain
 
 
+@njit(cache=True)
+def damping_torque_kernel(gain, rate, out):
+    """tau_damp = -K eps_dot into ``out`` (3,), N m (:class:`StrainRateDamping`; the compiled law's too)."""
+    for i in range(3):
+        d = 0.0
+        for j in range(rate.shape[0]):
+            d += -gain[i, j] * rate[j]
+        out[i] = d
+
+
 class StrainRateDamping:
     """tau_damp = -K eps_dot (N m) from the measured strain rates (6,), or zero without gauges.
 
@@ -571,6 +582,10 @@ class StrainRateDamping:
         array([0., 0., 0.])
         """
         rate = measurement.strain_rate_1_s
-        if rate is None:
-            return np.zeros(3)
-        return -self.K @ rate
+        out = np.zeros(3)
+        if rate is not None:
+            rate = np.array(rate, dtype=float)
+            if rate.shape != (6,):
+                raise FlexrobotError(f"strain damping: expected 6 strain rates, got shape {rate.shape}")
+            damping_torque_kernel(self.K, rate, out)
+        return out

@@ -449,7 +449,7 @@ class ASMNN(SlidingModeController):
         """The compiled law (:mod:`flexrobot.control.compiled`) at the control instants ``times_s`` (s): the
         sliding law's tables and the network's trajectory inputs, the weights and W_dot in :attr:`weights` and
         its W_dot array (updated in place); with ``record`` the log is rebuilt after the run. None with
-        ``inertia="measured"`` or for a subclass with another law (e.g. ``ASMNNPlus``).
+        ``inertia="measured"`` or for a subclass with another law (``ASMNNPlus`` offers its own).
 
         Parameters
         ----------
@@ -469,14 +469,21 @@ class ASMNN(SlidingModeController):
         >>> law.tables[4][0]   # the network's trajectory input: P_d (m)
         array([ 0.1,  0. , -0.7])
         """
-        from .compiled import F_BY_AXIS, F_NETWORK, F_RECORD, F_USE_NETWORK, own_law
+        from .compiled import own_law
         from .sliding_mode import _SLIDING_METHODS
 
         if not (own_law(self, ASMNN, ("torque", "compensation", "_network"))
                 and own_law(self, SlidingModeController, tuple(m for m in _SLIDING_METHODS
                                                                 if m not in ("torque", "compensation")))):
             return None
-        times = np.asarray(times_s, dtype=float)
+        return self._compiled_network(np.asarray(times_s, dtype=float))
+
+    def _compiled_network(self, times, extra_finish=None, **slots):
+        """The ASMNN's :class:`~flexrobot.control.compiled.CompiledLaw` at the control instants ``times`` (s) (see
+        :meth:`compiled`; ``slots``: a subclass's law code and slots, ``extra_finish(calls, times_s, law)``: its
+        write-back), or None where it is not compiled."""
+        from .compiled import F_BY_AXIS, F_NETWORK, F_RECORD, F_USE_NETWORK
+
         table = self._table(times)
         if self.trajectory_input == "position":
             desired = (table[3], table[3], table[3])
@@ -493,12 +500,14 @@ class ASMNN(SlidingModeController):
                 self.log.extend({"t_s": float(times_run[k]), "x": rows[k, :15].reshape(3, 5).copy(),
                                  "tau_Nm": rows[k, 15:18].copy(), "theta1_rad": rows[k, 18:21].copy(),
                                  "theta1_dot_rad_s": rows[k, 21:24].copy()} for k in range(calls))
+            if extra_finish is not None:
+                extra_finish(calls, times_run, law)
 
         law = self._compiled_sliding(
             times, extra_finish=finish, desired=desired, flags=flags,
             floats=(self.gamma, self.leakage, self._w_max, self._clip),
             network=(self.input_offset, self.input_scale, net.centers, net.widths), weights=self.weights,
-            w_dot=self._w_dot, x=self._x, h=self._h, record=self.record)
+            w_dot=self._w_dot, x=self._x, h=self._h, record=self.record, **slots)
         if law is not None:
             law.state[5][0] = int(self._have_w_dot)
         return law

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import FlexrobotError
 from .asmnn import ASMNN
-from .deflection import CompensatedReference
+from .deflection import CompensatedReference, sag_payload_kernel
 from .payload_id import (DEFAULT_GAMMA_PREDICTION_1_S, DEFAULT_GAMMA_TRACKING, DEFAULT_MASS_RANGE_KG,
                          PayloadEstimator, ReferencePrediction)
 from .active_damping import StrainRateDamping
@@ -102,6 +102,11 @@ def servo_rate_split(params: dict):
     if hz is None:
         return None
     return float(hz), float(params.get("rate_split_high", 1.0)), float(params.get("rate_split_low", 1.0))
+
+
+#: the methods that make ASMNNPlus's law (its compiled form reproduces them, :meth:`ASMNNPlus.compiled`)
+_PLUS_METHODS = ("torque", "compensation", "payload_kg", "payload_from_sag", "friction_feedforward", "low_share",
+                 "split_rate", "outputs")
 
 
 class ASMNNPlus(ASMNN):
@@ -369,12 +374,13 @@ class ASMNNPlus(ASMNN):
         comp = getattr(self.reference, "compensation", None)
         if comp is None or measurement.platform_m is None:
             return None
-        p_d = self.base_reference.task(t_s)[0]
-        sag = self.base_reference.drive_jacobian(t_s) @ (measurement.platform_m - p_d)
-        sag -= measurement.theta1_rad - self.base_reference.joint(t_s)[0]  # the drives' own rigid motion, J^-1 delta
+        base = self.base_reference
         off0 = comp.offset(t_s, 0.0)[0]
         per_kg = (comp.offset(t_s, comp.reference_mass_kg)[0] - off0) / comp.reference_mass_kg
-        return float(-(sag + off0) @ per_kg / (per_kg @ per_kg))
+        # the drives' own rigid motion (theta - theta_d = J^-1 delta) is not sag
+        return float(sag_payload_kernel(*(np.array(a, dtype=float) for a in (
+            base.drive_jacobian(t_s), measurement.platform_m, base.task(t_s)[0], measurement.theta1_rad,
+            base.joint(t_s)[0], off0, per_kg))))
 
     def torque(self, t_s: float, measurement) -> np.ndarray:
         """Drive torques (3,), N m: the ASMNN's, plus m_hat Y_d and the strain-rate damping.
@@ -432,6 +438,131 @@ class ASMNNPlus(ASMNN):
             self._acceleration = self.model_acceleration(t_s, tau, m)
         self.payload_log.append(m)
         return tau
+
+    def compiled(self, times_s):
+        """The compiled law (:mod:`flexrobot.control.compiled`, ``LAW_PLUS``) at the control instants ``times_s`` (s):
+        the ASMNN's slots and the blocks' tables (the payload regressor, the estimator's prediction at the middle of
+        each hold interval, the friction feedforward, the compensation's cubics, the sag at t = 0); the state is
+        written back after the run. None (the Python loop) with the rate observer, with the network's drive-angle
+        input under the compensation (it moves with the estimate), with ``inertia="measured"``, or for a subclass or
+        a block of another class.
+
+        Parameters
+        ----------
+        times_s : ndarray (n,)
+            The control instants (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference, Tau0Table
+        >>> from flexrobot.control.payload_id import PayloadRegressor
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> from flexrobot.inverse_dynamics import RigidModel
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> regressor = Tau0Table(reference, PayloadRegressor(default_config()))
+        >>> law = ASMNNPlus(reference, RigidModel(default_config()), regressor=regressor).compiled(np.array([0.0, 1e-3]))
+        >>> from flexrobot.control.compiled import LAW_PLUS, P_ESTIMATOR
+        >>> law.code == LAW_PLUS, int(law.plus[1][P_ESTIMATOR])
+        (True, 1)
+        >>> ASMNNPlus(reference, RigidModel(default_config()), rate_observer_hz=50.0).compiled(np.zeros(2)) is None
+        True
+        """
+        from .compiled import (LAW_PLUS, S_FILTERS, S_HAVE_LAST, S_HELD, S_LAST_T, S_MASS, S_SPLIT_STARTED,
+                               V_EXPLAINED, V_HELD, V_LAST_THETA, V_LAST_THETA_DOT, V_R_F, V_SPLIT0, V_SPLIT1,
+                               V_TAU_D, V_Y_F, own_law)
+        from .sliding_mode import SlidingModeController
+
+        compensating = isinstance(self.reference, CompensatedReference)
+        if (self.observer is not None or (compensating and self.trajectory_input == "drive")
+                or not own_law(self, ASMNNPlus, _PLUS_METHODS) or not own_law(self, ASMNN, ("_network",))
+                or not own_law(self, SlidingModeController, ("sliding_torque", "nominal_inertia"))
+                or (self.estimator is not None and (type(self.estimator) is not PayloadEstimator
+                                                    or type(self.estimator.prediction) is not ReferencePrediction))
+                or (self.damping is not None and type(self.damping) is not StrainRateDamping)
+                or (self.rate_split is not None and type(self.rate_split) is not SecondOrderLowPass)
+                or (compensating and type(self.reference) is not CompensatedReference)):
+            return None
+        times = np.asarray(times_s, dtype=float)
+        plus = self._plus_slots(times, compensating)
+
+        def finish(calls, times_run, law):
+            sc, vec = law.plus[10], law.plus[11]
+            self.payload_log.extend(float(m) for m in law.plus[12][:calls])
+            if self.estimator is not None:
+                est = self.estimator
+                est.mass_kg = float(sc[S_MASS])
+                if sc[S_HAVE_LAST]:
+                    est._last = (float(sc[S_LAST_T]), vec[V_LAST_THETA].copy(), vec[V_LAST_THETA_DOT].copy())
+                if sc[S_FILTERS]:
+                    est._r_f, est._y_f = vec[V_R_F].copy(), vec[V_Y_F].copy()
+            if self.rate_split is not None and sc[S_SPLIT_STARTED]:
+                self.rate_split.state = vec[[V_SPLIT0, V_SPLIT1]].copy()
+            if sc[S_HELD]:
+                self._tau_held, self._tau_d_held = vec[V_HELD].copy(), vec[V_EXPLAINED].copy()
+                self._tau_d = vec[V_TAU_D].copy()
+
+        def outputs(calls):
+            return {} if self.estimator is None else {"payload_estimate_kg": plus[12][:calls].copy()}
+
+        return self._compiled_network(times, extra_finish=finish, code=LAW_PLUS, plus=plus, outputs=outputs,
+                                      reference=self.reference if compensating else None)
+
+    def _plus_slots(self, times, compensating: bool) -> tuple:
+        """The plus slots of :meth:`compiled` (:func:`~flexrobot.control.compiled.plus_slots`) at ``times`` (s)."""
+        from .compiled import P_COMPENSATION, P_DAMPING, P_ESTIMATOR, P_REGRESSOR, P_SAG, P_SPLIT, S_MASS, plus_slots
+
+        n = len(times)
+        base = self.base_reference
+        joint = [base.joint(t) for t in times]
+        rows = {"theta_d": [j[0] for j in joint], "theta_dot_d": [j[1] for j in joint],
+                "friction": [self.friction_feedforward(t) for t in times]}
+        matrices = {}
+        floats = {"payload": self.payload_kg(), "split_high": self.rate_split_high, "split_low": self.rate_split_low,
+                  "boost_max": self.payload_boost_max}
+        flags = []
+        if self.regressor is not None:
+            flags.append(P_REGRESSOR)
+            rows["regressor"], matrices["regressor_inertia"] = self.regressor.at(times)
+        if self.estimator is not None:
+            est = self.estimator
+            flags.append(P_ESTIMATOR)
+            floats.update(gamma_p=est.gamma_p, gamma_t=est.gamma_t, y0=est.y0, filter_hz=est.filter_hz,
+                          mass_min=est.mass_range_kg[0], mass_max=est.mass_range_kg[1], payload=est.mass_kg)
+            # the prediction at the middle of the hold interval that ends at each instant (as ReferencePrediction)
+            prediction = est.prediction
+            mids = np.array([float(times[k]) - 0.5 * (float(times[k]) - float(times[k - 1])) if k else 0.0
+                             for k in range(n)])
+            rows["tau0_mid"], matrices["inertia_mid"] = prediction.tau0.at(mids)
+            rows["regressor_mid"], matrices["regressor_inertia_mid"] = prediction.regressor_table.at(mids)
+            dt = prediction.tau0.dt_s
+            rows["acc_mid"] = [prediction.reference.joint(round(t / dt) * dt)[2] for t in mids]
+        if self.damping is not None:
+            flags.append(P_DAMPING)
+        if self.rate_split is not None:
+            flags.append(P_SPLIT)
+            (b0, b1, b2), (_, a1, a2) = self.rate_split.b, self.rate_split.a
+            floats.update(b0=b0, b1=b1, b2=b2, a1=a1, a2=a2)
+        compensation = sag = None
+        if compensating:
+            flags.append(P_COMPENSATION)
+            comp = self.reference.compensation
+            lo, hi = comp._splines
+            compensation = (lo.x, lo.c, hi.c)
+            floats.update(ramp_s=self.reference.ramp_s, reference_mass=comp.reference_mass_kg)
+            if self.estimator is not None and self.initial_from_sag and self.measurement != "encoders":
+                flags.append(P_SAG)
+                t0 = float(times[0]) if n else 0.0
+                off0 = comp.offset(t0, 0.0)[0]
+                per_kg = (comp.offset(t0, comp.reference_mass_kg)[0] - off0) / comp.reference_mass_kg
+                sag = (base.drive_jacobian(t0), np.array([base.task(t0)[0], base.joint(t0)[0], off0, per_kg]))
+        slots = plus_slots(n, floats, flags, {k: np.asarray(v, float).reshape(n, 3) for k, v in rows.items()},
+                           {k: np.asarray(v, float).reshape(n, 3, 3) for k, v in matrices.items()},
+                           None if self.damping is None else self.damping.K, compensation, sag)
+        slots[10][S_MASS] = self.payload_kg()  # the estimate's start (the state after reset)
+        return slots
 
     def friction_feedforward(self, t_s: float) -> np.ndarray:
         """tau_fr (3,), N m: the identified drive friction at the reference's drive rate

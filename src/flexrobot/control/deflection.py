@@ -225,6 +225,32 @@ def _blended_cubic(knots, c_lo, c_hi, t_s, w, out):
         out[2, j] = 0.0 if held else 6.0 * c0 * h + 2.0 * c1
 
 
+@njit(cache=True)
+def smooth_step_kernel(t_s, ramp_s, out):
+    """w, dw/dt (1/s), d2w/dt2 (1/s^2) of the smooth step w = 3 u^2 - 2 u^3, u = max(t, 0) / ramp_s, into ``out``
+    (3,) (:class:`CompensatedReference`'s ramp, for t < ramp_s)."""
+    u = max(t_s, 0.0) / ramp_s
+    out[0] = 3.0 * (u * u) - 2.0 * (u * u * u)
+    out[1] = (6.0 * u - 6.0 * (u * u)) / ramp_s
+    out[2] = (6.0 - 12.0 * u) / (ramp_s * ramp_s)
+
+
+@njit(cache=True)
+def sag_payload_kernel(jac, p, p_d, theta, theta_d, offset_0, offset_per_kg):
+    """The payload (kg) that explains the platform's sag at rest (:meth:`ASMNNPlus.payload_from_sag
+    <flexrobot.control.asmnn_plus.ASMNNPlus.payload_from_sag>`): least squares of J (P - P_d) - (theta - theta_d) =
+    -(offset_0 + m offset_per_kg) (drive space, rad)."""
+    num, den = 0.0, 0.0
+    for i in range(3):
+        sag = 0.0
+        for j in range(3):
+            sag += jac[i, j] * (p[j] - p_d[j])
+        sag -= theta[i] - theta_d[i]
+        num += (sag + offset_0[i]) * offset_per_kg[i]
+        den += offset_per_kg[i] * offset_per_kg[i]
+    return -num / den
+
+
 class CompensatedReference:
     """A :class:`~flexrobot.control.Reference` whose drive references carry the quasi-static compensation.
 
@@ -299,8 +325,8 @@ class CompensatedReference:
         """
         offset = self.compensation.offset(t_s, self.payload())
         if self.ramp_s > 0.0 and t_s < self.ramp_s:
-            u = max(float(t_s), 0.0) / self.ramp_s  # w, dw/dt, d2w/dt2 of the smooth step
-            w = (3.0 * u**2 - 2.0 * u**3, (6.0 * u - 6.0 * u**2) / self.ramp_s, (6.0 - 12.0 * u) / self.ramp_s**2)
+            w = np.empty(3)
+            smooth_step_kernel(float(t_s), self.ramp_s, w)
             o, o_dot, o_ddot = offset
             offset = (w[0] * o, w[1] * o + w[0] * o_dot, w[2] * o + 2.0 * w[1] * o_dot + w[0] * o_ddot)
         return tuple(b + o for b, o in zip(self.base.joint(t_s), offset))

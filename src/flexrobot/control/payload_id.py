@@ -31,6 +31,7 @@ clip of the integrated value), which keeps the composite law's Lyapunov bound (t
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from ..errors import FlexrobotError
 from .base import gain_scalar
@@ -262,6 +263,43 @@ class StatePrediction:
                 np.asarray(self.regressor.torques(theta, theta_dot, theta_ddot), float))
 
 
+@njit(cache=True)
+def reference_prediction_kernel(tau0, inertia, regressor, regressor_inertia, acc, tau_model, y):
+    """tau_model = tau_0 + M0 a and Y = Y_d + M_p a (3,) about the reference, a the acceleration's departure from
+    it (:class:`ReferencePrediction`; the compiled law's too)."""
+    for i in range(3):
+        tm, yi = 0.0, 0.0
+        for j in range(3):
+            tm += inertia[i, j] * acc[j]
+            yi += regressor_inertia[i, j] * acc[j]
+        tau_model[i] = tau0[i] + tm
+        y[i] = regressor[i] + yi
+
+
+@njit(cache=True)
+def composite_step_kernel(mass, dt, r, y, regressor_desired, s, tracking, gamma_p, gamma_t, y0, filter_hz, mass_min,
+                          mass_max, started, r_f, y_f):
+    """One step of the composite law (:meth:`PayloadEstimator.update`): the prediction's filters ``r_f``, ``y_f`` (3,)
+    advance in place (start at rest, r_f = m Y, if not ``started``); returns the new estimate (kg), projected on
+    [mass_min, mass_max]; the tracking term -gamma_t Y_d . s if ``tracking``."""
+    a = 1.0 - np.exp(-2.0 * np.pi * filter_hz * dt)
+    for i in range(3):
+        if started:
+            r_f[i] = r_f[i] + a * (r[i] - r_f[i])
+            y_f[i] = y_f[i] + a * (y[i] - y_f[i])
+        else:
+            r_f[i], y_f[i] = mass * y[i], y[i]
+    num, den, track = 0.0, 0.0, 0.0
+    for i in range(3):
+        num += y_f[i] * (mass * y_f[i] - r_f[i])
+        den += y_f[i] * y_f[i]
+        track += regressor_desired[i] * s[i]
+    m_dot = -gamma_p * num / (den + y0 ** 2)
+    if tracking:
+        m_dot -= gamma_t * track
+    return min(max(mass + dt * m_dot, mass_min), mass_max)
+
+
 class ReferencePrediction:
     """The prediction's (model torque, regressor) linearised about the reference, from tables (no kinematics):
 
@@ -303,9 +341,11 @@ class ReferencePrediction:
 
     def __call__(self, t_s, theta, theta_dot, theta_ddot):
         node_s = round(float(t_s) / self.tau0.dt_s) * self.tau0.dt_s  # a control instant: the reference is cached
-        acc = theta_ddot - self.reference.joint(node_s)[2]
-        return (self.tau0(t_s) + self.tau0.inertia(t_s) @ acc,
-                self.regressor_table(t_s) + self.regressor_table.inertia(t_s) @ acc)
+        acc = np.array(theta_ddot - self.reference.joint(node_s)[2], dtype=float)
+        tau_model, y = np.empty(3), np.empty(3)
+        reference_prediction_kernel(self.tau0(t_s), self.tau0.inertia(t_s), self.regressor_table(t_s),
+                                    self.regressor_table.inertia(t_s), acc, tau_model, y)
+        return tau_model, y
 
 
 class PayloadEstimator:
@@ -444,15 +484,14 @@ class PayloadEstimator:
         if sample is None:
             return self.mass_kg
         dt, r, y = sample
-        a = 1.0 - np.exp(-2.0 * np.pi * self.filter_hz * dt)
-        if self._r_f is None:  # the filters start at rest, consistent with the initial estimate (eps = 0)
-            self._r_f, self._y_f = self.mass_kg * y, y
-        else:
-            self._r_f = self._r_f + a * (r - self._r_f)
-            self._y_f = self._y_f + a * (y - self._y_f)
-        eps = self.mass_kg * self._y_f - self._r_f
-        m_dot = -self.gamma_p * float(self._y_f @ eps) / (float(self._y_f @ self._y_f) + self.y0 ** 2)
-        if regressor_desired is not None and s is not None:
-            m_dot -= self.gamma_t * float(np.asarray(regressor_desired) @ np.asarray(s))
-        self.mass_kg = float(np.clip(self.mass_kg + dt * m_dot, *self.mass_range_kg))
+        started = self._r_f is not None  # else the filters start at rest, consistent with the estimate (eps = 0)
+        r_f = self._r_f.copy() if started else np.zeros(3)
+        y_f = self._y_f.copy() if started else np.zeros(3)
+        tracking = regressor_desired is not None and s is not None
+        self.mass_kg = float(composite_step_kernel(
+            float(self.mass_kg), float(dt), np.array(r, dtype=float), np.array(y, dtype=float),
+            np.array(regressor_desired if tracking else np.zeros(3), dtype=float),
+            np.array(s if tracking else np.zeros(3), dtype=float), tracking, self.gamma_p, self.gamma_t, self.y0,
+            self.filter_hz, self.mass_range_kg[0], self.mass_range_kg[1], started, r_f, y_f))
+        self._r_f, self._y_f = r_f, y_f
         return self.mass_kg

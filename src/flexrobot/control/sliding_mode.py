@@ -363,8 +363,8 @@ class SlidingModeController(Controller):
 
     def _compiled_sliding(self, times, extra_finish=None, **network):
         """The sliding law's :class:`~flexrobot.control.compiled.CompiledLaw` (``network``: the ASMNN's slots and
-        the floats after k1, k2, phi; ``extra_finish(calls, times_s, law)``: its write-back), or None where it is
-        not compiled (``inertia="measured"``)."""
+        the floats after k1, k2, phi, and a subclass's law ``code`` and slots; ``extra_finish(calls, times_s, law)``:
+        its write-back), or None where it is not compiled (``inertia="measured"``)."""
         from .compiled import LAW_SLIDING, compiled_law
 
         if self.inertia != "desired":
@@ -379,6 +379,6 @@ class SlidingModeController(Controller):
                 extra_finish(calls, times_run, law)
 
         floats = (self.k1, self.k2, self._boundary_layer) + tuple(network.pop("floats", ()))
-        law = compiled_law(LAW_SLIDING, len(times), finish, tau0=tau0, inertia=inertia, gains=(self.c,),
+        law = compiled_law(network.pop("code", LAW_SLIDING), len(times), finish, tau0=tau0, inertia=inertia, gains=(self.c,),
                            floats=floats, vector=np.array(self.last_s, dtype=float), **network)
         return law

@@ -204,6 +204,34 @@ class DeflectionCompensation:
         _blended_cubic(lo.x, lo.c, hi.c, float(t_s), float(mass_kg) / self.reference_mass_kg, out)
         return out[0], out[1], out[2]
 
+    def offsets(self, times_s, mass_kg: float) -> np.ndarray:
+        """:meth:`offset` at each of ``times_s`` (s) in one compiled call: (n, 3, 3), rows value, rate,
+        acceleration (rad, rad/s, rad/s^2).
+
+        Parameters
+        ----------
+        times_s : array_like (n,)
+            Times (s).
+        mass_kg : float
+            Payload mass (kg).
+
+        Examples
+        --------
+        >>> from dataclasses import replace
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.trajectories import smooth_circle
+        >>> cfg = default_config()
+        >>> compensation = DeflectionCompensation(replace(cfg, fem=replace(cfg.fem, elements=1)), smooth_circle(), 0.05)
+        >>> table = compensation.offsets([0.0, 0.02], 10.8)
+        >>> table.shape, bool(np.array_equal(table[1], np.array(compensation.offset(0.02, 10.8))))
+        ((2, 3, 3), True)
+        """
+        lo, hi = self._splines
+        times = np.ascontiguousarray(times_s, dtype=float).ravel()
+        out = np.empty((len(times), 3, 3))
+        _blended_cubic_table(lo.x, lo.c, hi.c, times, float(mass_kg) / self.reference_mass_kg, out)
+        return out
+
 
 @njit(cache=True)
 def _blended_cubic(knots, c_lo, c_hi, t_s, w, out):
@@ -223,6 +251,13 @@ def _blended_cubic(knots, c_lo, c_hi, t_s, w, out):
         out[0, j] = ((c0 * h + c1) * h + c2) * h + c3
         out[1, j] = 0.0 if held else (3.0 * c0 * h + 2.0 * c1) * h + c2
         out[2, j] = 0.0 if held else 6.0 * c0 * h + 2.0 * c1
+
+
+@njit(cache=True)
+def _blended_cubic_table(knots, c_lo, c_hi, times_s, w, out):
+    """:func:`_blended_cubic` at each of ``times_s`` into ``out`` (n, 3, 3)."""
+    for k in range(times_s.shape[0]):
+        _blended_cubic(knots, c_lo, c_hi, times_s[k], w, out[k])
 
 
 @njit(cache=True)
@@ -330,6 +365,42 @@ class CompensatedReference:
             o, o_dot, o_ddot = offset
             offset = (w[0] * o, w[1] * o + w[0] * o_dot, w[2] * o + 2.0 * w[1] * o_dot + w[0] * o_ddot)
         return tuple(b + o for b, o in zip(self.base.joint(t_s), offset))
+
+    def table(self, times_s) -> tuple:
+        """The base reference's :meth:`~flexrobot.control.Reference.table` at ``times_s`` (s) with the drive
+        angles, rates and accelerations of :meth:`joint` (the offsets at the payload now, in one call).
+
+        Parameters
+        ----------
+        times_s : array_like (N,)
+            The instants (s).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.control import Reference
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import paper_circle
+        >>> reference = Reference(Kinematics(default_config()), paper_circle())
+        >>> from dataclasses import replace
+        >>> coarse = replace(default_config(), fem=replace(default_config().fem, elements=1))
+        >>> compensated = CompensatedReference(reference, DeflectionCompensation(coarse, paper_circle(), 0.05),
+        ...                                    lambda: 10.8, ramp_s=0.1)
+        >>> table = compensated.table([0.05, 0.5])
+        >>> all(np.array_equal(table[j][i], compensated.joint(t)[j]) for j in range(3) for i, t in enumerate([0.05, 0.5]))
+        True
+        """
+        times = np.asarray(times_s, dtype=float).ravel()
+        base = self.base.table(times)
+        offsets = self.compensation.offsets(times, self.payload())
+        w = np.empty(3)
+        for k, t in enumerate(times):
+            if self.ramp_s > 0.0 and t < self.ramp_s:  # as joint()
+                smooth_step_kernel(float(t), self.ramp_s, w)
+                o, o_dot, o_ddot = offsets[k].copy()
+                offsets[k] = (w[0] * o, w[1] * o + w[0] * o_dot, w[2] * o + 2.0 * w[1] * o_dot + w[0] * o_ddot)
+        return tuple(b + offsets[:, j] for j, b in enumerate(base[:3])) + tuple(base[3:])
 
     def task(self, t_s: float):
         """The base reference's platform centre, velocity, acceleration (m, m/s, m/s^2).

@@ -1,6 +1,6 @@
 """The closed loop on the flexible plant: real-time factor, cost per control period, the whole `simulate` command.
 
-For each controller (default ``ctc`` and ``asmnn``) on the default case of ``flexrobot simulate`` (flexible
+For each controller (default ``ctc``, ``asmnn`` and ``asmnn-plus``) on the default case of ``flexrobot simulate`` (flexible
 plant, 4 beam elements, unloaded, paper circle, 1 kHz control, h = 1 ms): the set-up (building the run:
 reference and tau_0 tables, pretraining for asmnn), then the same test run on the two loops of
 :mod:`flexrobot.simulation`, ``--repeat`` times each, alternating, medians of CPU and wall time:
@@ -17,7 +17,7 @@ The two runs' results are compared (max |tau difference|, max |P difference|). B
 cost per sample in a batch and one call per sample; last the whole command ``flexrobot simulate --controller
 asmnn --t-end 3.5`` as a subprocess (numba cache warm). Prints figures, asserts nothing. BLAS on one thread.
 
-    python benchmarks/bench_closed_loop.py [--t-end 3.5] [--controllers ctc asmnn] [--repeat 3] [--no-command]
+    python benchmarks/bench_closed_loop.py [--t-end 3.5] [--controllers ctc asmnn asmnn-plus] [--repeat 3] [--no-command]
 """
 
 import argparse
@@ -214,7 +214,7 @@ def command(t_end_s):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--t-end", type=float, default=3.5)
-    ap.add_argument("--controllers", nargs="+", default=["ctc", "asmnn"])
+    ap.add_argument("--controllers", nargs="+", default=["ctc", "asmnn", "asmnn-plus"])
     ap.add_argument("--repeat", type=int, default=3, help="runs of each loop (medians)")
     ap.add_argument("--no-command", action="store_true", help="skip the whole-command timing")
     args = ap.parse_args()

@@ -360,11 +360,15 @@ class CompensatedReference:
         """
         offset = self.compensation.offset(t_s, self.payload())
         if self.ramp_s > 0.0 and t_s < self.ramp_s:
-            w = np.empty(3)
-            smooth_step_kernel(float(t_s), self.ramp_s, w)
-            o, o_dot, o_ddot = offset
-            offset = (w[0] * o, w[1] * o + w[0] * o_dot, w[2] * o + 2.0 * w[1] * o_dot + w[0] * o_ddot)
+            offset = self._ramped(float(t_s), offset)
         return tuple(b + o for b, o in zip(self.base.joint(t_s), offset))
+
+    def _ramped(self, t_s: float, offset):
+        """The offset (value, rate, acceleration) times the ramp's smooth step w(t) (product rule), t < ramp_s."""
+        w = np.empty(3)
+        smooth_step_kernel(t_s, self.ramp_s, w)
+        o, o_dot, o_ddot = offset
+        return w[0] * o, w[1] * o + w[0] * o_dot, w[2] * o + 2.0 * w[1] * o_dot + w[0] * o_ddot
 
     def table(self, times_s) -> tuple:
         """The base reference's :meth:`~flexrobot.control.Reference.table` at ``times_s`` (s) with the drive
@@ -394,12 +398,9 @@ class CompensatedReference:
         times = np.asarray(times_s, dtype=float).ravel()
         base = self.base.table(times)
         offsets = self.compensation.offsets(times, self.payload())
-        w = np.empty(3)
         for k, t in enumerate(times):
             if self.ramp_s > 0.0 and t < self.ramp_s:  # as joint()
-                smooth_step_kernel(float(t), self.ramp_s, w)
-                o, o_dot, o_ddot = offsets[k].copy()
-                offsets[k] = (w[0] * o, w[1] * o + w[0] * o_dot, w[2] * o + 2.0 * w[1] * o_dot + w[0] * o_ddot)
+                offsets[k] = self._ramped(float(t), offsets[k].copy())
         return tuple(b + offsets[:, j] for j, b in enumerate(base[:3])) + tuple(base[3:])
 
     def task(self, t_s: float):

@@ -9,6 +9,7 @@ schema); unknown, missing, mistyped, non-finite or out-of-range values raise
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import tomllib
@@ -649,7 +650,8 @@ def _default_dict() -> dict:
 
 
 def default_config(variant: str = "paper-robot") -> RobotConfig:
-    """The SPEC's robot, or one of its named :data:`VARIANTS`.
+    """The SPEC's robot, or one of its named :data:`VARIANTS` (built once per process and shared: it is immutable;
+    change it with ``dataclasses.replace`` or :meth:`RobotConfig.with_load`).
 
     Parameters
     ----------
@@ -663,6 +665,12 @@ def default_config(variant: str = "paper-robot") -> RobotConfig:
     """
     if variant not in VARIANTS:
         raise ConfigError(f"unknown robot variant '{variant}' (known: {', '.join(VARIANTS)})")
+    return _built_default(variant)
+
+
+@functools.cache
+def _built_default(variant: str) -> RobotConfig:
+    """The variant's configuration, read and validated once per process (it is immutable)."""
     data = _default_dict()
     for section, values in VARIANTS[variant].items():
         data[section].update(values)

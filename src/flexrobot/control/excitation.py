@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import FlexrobotError
 from ..trajectories import Trajectory
-from ..trajectories.base import ramped_time
+from ..trajectories.base import _ramped_times, ramped_time
 
 
 @dataclass(frozen=True)
@@ -56,7 +56,24 @@ class LissajousTrajectory(Trajectory):
                 raise FlexrobotError("Lissajous trajectory: centre, amplitude, omega and phase need 3 values each")
 
     def state(self, t: float):
-        tau, rate, accel = ramped_time(float(t), self.ramp_s)
+        return self._at(*ramped_time(float(t), self.ramp_s))
+
+    def states(self, times):
+        """:meth:`state` at N times at once (vectorised, the same arithmetic): three arrays (N, 3).
+
+        Examples
+        --------
+        >>> traj = LissajousTrajectory()
+        >>> p, v, a = traj.states([0.2, 1.0])
+        >>> all(np.array_equal(x[1], y) for x, y in zip((p, v, a), traj.state(1.0)))
+        True
+        """
+        tau, rate, accel = _ramped_times(np.asarray(times, dtype=float).reshape(-1), self.ramp_s)
+        return self._at(tau[:, None], rate[:, None], accel[:, None])
+
+    def _at(self, tau, rate, accel):
+        """Position (m), velocity (m/s) and acceleration (m/s^2) at the ramped time ``tau`` (s), its rate and
+        acceleration (1/s): scalars, or columns (N, 1) for N rows."""
         c, a = np.asarray(self.center_m, float), np.asarray(self.amplitude_m, float)
         w, ph = np.asarray(self.omega_rad_s, float), np.asarray(self.phase_rad, float)
         arg = w * tau + ph

@@ -980,7 +980,7 @@ def record_training_run(spec: RunSpec, measurement: str, trajectory=None) -> dic
             done["results"] = err.partial
 
     tau0 = Tau0Table(case.reference, case.nominal)
-    tau0.precompute(T_RECORD_S)
+    tau0.precompute(spec.t_record_s)
     x, targets, t_s = record_pretraining(simulate, case.reference, case.nominal, measurement=measurement,
                                          control_rate_hz=spec.control_rate_hz, tau0=tau0)
     return {"x": x, "targets": targets, "t_s": t_s, "info": done["results"].summary()}

@@ -53,11 +53,13 @@ class StandInPlant:
     def __init__(self, model, disturbance=None):
         self.model = model
         self.disturbance = disturbance
+        self._inverse_inertia = np.linalg.inv(model.M)  # constant: one inverse, not a solve per RK4 stage
 
     def acceleration(self, t, theta, theta_dot, tau):
-        d = np.zeros(3) if self.disturbance is None else self.disturbance(t, theta, theta_dot)
-        rhs = tau + d - self.model.D * theta_dot - self.model.gravity(theta)
-        return np.linalg.solve(self.model.M, rhs)
+        rhs = tau - self.model.D * theta_dot - self.model.gravity(theta)
+        if self.disturbance is not None:
+            rhs = rhs + self.disturbance(t, theta, theta_dot)
+        return self._inverse_inertia @ rhs
 
 
 def exact_sensors(controller, period_s=1e-3, fusion_hz=1.0):

@@ -503,11 +503,26 @@ class DriveTable:
         th, thd, thdd = self.kin.joint_trajectory(*self.trajectory.state(t))
         return np.array([th[:, 0], thd[:, 0], thdd[:, 0]])
 
-    def __call__(self, t):
+    def grid_index(self, t):
+        """k if ``t`` (s) is the grid's t_k = k h (to 1e-9 relative), else None.
+
+        Examples
+        --------
+        >>> from flexrobot.config import default_config
+        >>> from flexrobot.kinematics import Kinematics
+        >>> from flexrobot.trajectories import smooth_circle
+        >>> drives = DriveTable(Kinematics(default_config()), smooth_circle(), 1e-3, 0.01)
+        >>> drives.grid_index(0.004), drives.grid_index(0.0045), drives.grid_index(0.02)
+        (4, None, None)
+        """
         k = int(round(t / self.h))
         if 0 <= k < len(self.table) and abs(t - k * self.h) < 1e-9 * max(1.0, abs(t)):
-            return self.table[k]
-        return self._evaluate(t)
+            return k
+        return None
+
+    def __call__(self, t):
+        k = self.grid_index(t)
+        return self._evaluate(t) if k is None else self.table[k]
 
 
 def consistent_state(system: ConstrainedSystem, q, v_guess, t, tau=None):

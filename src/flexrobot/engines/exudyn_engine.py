@@ -225,13 +225,24 @@ class _ExudynRobot:
 
     # -- construction helpers ----------------------------------------------------------------------
     def _offset_functions(self, i):
+        """Drive i's prescribed offset and its rate (Exudyn calls them at every evaluation): on the table's grid
+        from lists of Python floats (a list lookup, not a numpy call), off it from the table's IK."""
         theta_ref = float(self.theta0[i, 0])
+        drives = self._drives
+        angles = (drives.table[:, 0, i] - theta_ref).tolist()
+        rates = drives.table[:, 1, i].tolist()
 
         def uf(mbs, t, item, l_off):
-            return 0.0 if self._static_phase else float(self._drives(t)[0, i]) - theta_ref
+            if self._static_phase:
+                return 0.0
+            k = drives.grid_index(t)
+            return angles[k] if k is not None else float(drives(t)[0, i]) - theta_ref
 
         def uf_t(mbs, t, item, l_off):
-            return 0.0 if self._static_phase else float(self._drives(t)[1, i])
+            if self._static_phase:
+                return 0.0
+            k = drives.grid_index(t)
+            return rates[k] if k is not None else float(drives(t)[1, i])
 
         return uf, uf_t
 

@@ -11,7 +11,8 @@ import pytest
 from flexrobot.config import default_config
 from flexrobot.control import Reference
 from flexrobot.control.asmnn import ASMNN
-from flexrobot.control.compiled import LAW_CTC, LAW_PID, LAW_SLIDING, law_kernel
+from flexrobot.control.compiled import (BOUNDARY_LAYER, K1, K2, LAW_CTC, LAW_PID, LAW_SLIDING, compiled_law,
+                                        law_kernel)
 from flexrobot.control.ctc import ComputedTorqueController
 from flexrobot.control.pid import PIDController
 from flexrobot.control.sliding_mode import SlidingModeController
@@ -136,7 +137,8 @@ SLIDING_CASES = {
     "asmnn-no-network": dict(cls=ASMNN, weights=WEIGHTS, use_network=False),
     "asmnn-record": dict(cls=ASMNN, weights=WEIGHTS, record=True),
 }
-ASMNN_STATE = ("last_s", "_t_prev_s", "weights", "_w_dot", "_have_w_dot")
+# the network's input and hidden layer of the last call too: the law updates the controller's arrays in place
+ASMNN_STATE = ("last_s", "_t_prev_s", "weights", "_w_dot", "_have_w_dot", "_x", "_h")
 
 
 @pytest.mark.parametrize("case", list(SLIDING_CASES))
@@ -159,3 +161,25 @@ def test_compiled_sliding_law_gives_the_python_torques_and_state(parts, case):
                 np.testing.assert_array_equal(b[key], a[key], err_msg=key)
     else:
         assert law.state[6].shape == (0, 24)  # no record rows
+
+
+def test_floats_not_given_are_off(parts):
+    """A sliding law built with k1 and k2 alone (``compiled_law``'s missing floats: -1, off) runs without a boundary
+    layer: the torques of the SMC with ``boundary_layer_rad_s=None``."""
+    cfg, reference, nominal, tau0 = parts
+    python, smc = (SlidingModeController(reference, nominal, tau0=tau0) for _ in range(2))
+    ms = measurements(reference)
+    times = np.array([m.t_s for m in ms])
+    full = smc.compiled(times)
+    law = compiled_law(LAW_SLIDING, len(ms), lambda calls, times_s: None, tau0=full.tables[0],
+                       inertia=full.tables[1], gains=full.params[0][:1], floats=(smc.k1, smc.k2))
+    assert law.params[1][K1] == smc.k1 and law.params[1][K2] == smc.k2 and law.params[1][BOUNDARY_LAYER] < 0.0
+    want, got = [], []
+    for k, m in enumerate(ms):
+        want.append(python.torque(m.t_s, m))
+        tau = np.full(3, np.nan)
+        law_kernel(law.code, k, times[k], 0.0 if k == 0 else times[k] - times[k - 1], sensor_vector(m), law.tables,
+                   law.params, law.state, law.nominal, law.plus, tau)
+        got.append(tau)
+    assert np.abs(np.array([m.error_dot_rad_s for m in ms])).max() < 0.1  # rad/s: inside a layer of 1 rad/s
+    np.testing.assert_array_equal(got, want)

@@ -83,7 +83,7 @@ def plus_state(controller):
     """What an ASMNNPlus carries from one call to the next (tests/test_simulation_compiled.py's ``_plus_state``)."""
     est = controller.estimator
     state = {name: getattr(controller, name) for name in ("weights", "_w_dot", "last_s", "_t_prev_s", "_have_w_dot",
-                                                          "_tau_held", "_tau_d_held", "_tau_d")}
+                                                          "_tau_held", "_tau_d_held", "_tau_d", "_x", "_h")}
     state["payload_log"] = np.array(controller.payload_log)
     if est is not None:
         state.update(mass=est.mass_kg, r_f=est._r_f, y_f=est._y_f, last_t=est._last[0], last_theta=est._last[1],
@@ -120,6 +120,11 @@ def assert_same_state(python, compiled, law, n):
     assert list(a) == list(b)
     for name, value in a.items():
         np.testing.assert_array_equal(b[name], value, err_msg=name)
+    assert len(compiled.log) == len(python.log) == (n if python.record else 0)
+    for a, b in zip(python.log, compiled.log):  # the record: x, tau, and theta, theta_dot as the law saw them
+        assert list(a) == list(b)
+        for key in a:
+            np.testing.assert_array_equal(b[key], a[key], err_msg=key)
     if python.estimator is None:
         assert law.outputs(n) == {} == python.outputs()
     else:
@@ -150,8 +155,9 @@ CASES = {
                                          measurement="fused", compensation_ramp_s=0.0, friction=FRICTION,
                                          gamma_prediction_1_s=300.0, gamma_tracking=30.0),
                                     {P_ESTIMATOR, P_COMPENSATION, P_REGRESSOR}),
-    # a known payload: m Y_d, the compensation at that payload, the rate split boosted by the payload's inertia
-    "known-payload-split-boost": (dict(regressor=True, compensation=True, payload_kg=30.0, weights=WEIGHTS,
+    # a known payload: m Y_d, the compensation at that payload, the rate split boosted by the payload's inertia, the
+    # record (of the split's rates)
+    "known-payload-split-boost": (dict(regressor=True, compensation=True, payload_kg=30.0, weights=WEIGHTS, record=True,
                                        rate_split_hz=30.0, rate_split_high=0.5, rate_split_low=0.8,
                                        payload_boost_max=10.0, compensation_ramp_s=0.025, damping_gain=K_DAMP),
                                   {P_COMPENSATION, P_SPLIT, P_REGRESSOR, P_DAMPING}),

@@ -60,7 +60,8 @@ def measurements(reference, compensation, n=N_CALLS, platform=True, strain=True)
         p = p_dot = None
         if platform:
             # the drives' error moves the platform rigidly (J^-1 e), the payload sags it by J^-1 offset
-            p = reference.task(t)[0] + np.linalg.solve(reference.drive_jacobian(t), e - compensation.offset(t, SAG_KG)[0])
+            offset = compensation.offset(t, SAG_KG)[0]
+            p = reference.task(t)[0] + np.linalg.solve(reference.drive_jacobian(t), e - offset)
             p_dot = reference.task(t)[1] + 1e-4 * np.cos(k + np.arange(3))
         out.append(Measurement(t, theta + e, theta_dot + e_dot, platform_m=p, platform_dot_m_s=p_dot, error_rad=e,
                                error_dot_rad_s=e_dot,

@@ -280,8 +280,9 @@ def test_the_friction_feedforward_is_added_and_counted_as_model(parts):
 
 @pytest.mark.parametrize("key,value", [("rate_split_high", 0.0), ("rate_split_high", np.nan), ("rate_split_high", 1.5),
                                        ("rate_split_low", 0.0), ("rate_split_low", np.nan),
-                                       ("payload_boost_max", np.nan), ("payload_boost_max", 0.9)])
-def test_bad_split_and_boost_parameters_name_what(parts, key, value):
+                                       ("payload_boost_max", np.nan), ("payload_boost_max", 0.9),
+                                       ("payload_kg", -1.0), ("payload_kg", np.inf)])
+def test_bad_split_boost_and_payload_parameters_name_what(parts, key, value):
     from flexrobot.errors import FlexrobotError
 
     cfg, reference, nominal, regressor = parts

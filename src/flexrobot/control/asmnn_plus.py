@@ -204,6 +204,8 @@ class ASMNNPlus(ASMNN):
         self.observer = None if rate_observer_hz is None else DriveRateObserver(
             rate_observer_hz, 1.0 / self.control_rate_hz, int(rate_observer_order))
         self.regressor = regressor
+        if payload_kg is not None and not (np.isfinite(payload_kg) and payload_kg >= 0.0):
+            raise FlexrobotError(f"asmnn-plus: payload_kg = {payload_kg!r}: must be a mass >= 0 kg")
         self.known_payload_kg = payload_kg
         self.initial_from_sag = bool(initial_from_sag)
         self.estimator = None

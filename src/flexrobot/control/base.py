@@ -152,7 +152,8 @@ class Reference:
     def tabulate(self, times_s) -> None:
         """Compute and keep the desired motion at all ``times_s`` (s) at once: the inverse kinematics, rates,
         accelerations and drive Jacobians of every instant not yet tabulated in one broadcast pass (the same
-        numbers as one instant at a time).
+        numbers as one instant at a time, to rounding: the broadcast inverse kinematics can differ from the
+        per-instant one in the last bit, e.g. 4.4e-16 rad; a run tabulates its instants before it reads them).
 
         Parameters
         ----------

@@ -16,8 +16,8 @@ $(STAMP): pyproject.toml
 
 # numba compiles each kernel into its on-disk cache (src/flexrobot/__pycache__) at its first call: about a
 # minute of CPU, paid by the first run of every process pool. Done once here, after the install (like the
-# build of a compiled extension), by the fast report, which calls every kernel the report uses (the test suite
-# compiles a dozen more signatures at its first run: about 25 s, docs/testing.md).
+# build of a compiled extension), by the fast report, which calls every kernel the report uses, and
+# tools/compile_kernels.py, which calls the package's other kernels (batch plants, task-space batch, ...).
 # A changed source file is recompiled at its next call, but numba does not see a change in a kernel of another
 # module that a cached kernel calls (the closed loop's kernel calls the laws' kernels): after editing one,
 # `make clean-cache` (or the tests compare a stale loop).
@@ -25,6 +25,7 @@ $(COMPILED): $(STAMP)
 	rm -rf $(VENV)/precompile
 	$(BIN)/flexrobot paper --fast --workers 1 --quiet --out $(VENV)/precompile
 	rm -rf $(VENV)/precompile
+	$(BIN)/python tools/compile_kernels.py
 	touch $@
 
 test: $(COMPILED)

@@ -61,7 +61,9 @@ def test_shape_integrals_give_the_point_sums(elements, modes, rigid):
         frame, t, (e2, base, cpt, dpt), (omega, avp, a_d), grav, eta, etad = _random_inputs(rng, ne)
         mrr, fr, f_e = np.zeros((3, 3)), np.zeros(3), np.zeros(ne)
         rows = np.zeros((3, ne + 3))  # the kernel writes into a view of M's rows
-        pot = _driven_link_inertia(kd[10][7:13], kd[2], kd[3], kd[4], kd[11], frame, t, e2, base, cpt, dpt, omega,
+        # its Python source (py_func): the formula is what is checked here, and a direct call would compile the
+        # kernel for this test alone (the compiled kernel runs inside every evaluation of the model's tests)
+        pot = _driven_link_inertia.py_func(kd[10][7:13], kd[2], kd[3], kd[4], kd[11], frame, t, e2, base, cpt, dpt, omega,
                                    avp, a_d, grav, eta, etad, mrr, fr, rows[:, 3:], f_e, np.empty((2, 3, 3, ne)),
                                    np.empty((14, 3)), np.empty((3, 3, 3)))
         ref = _point_sums(link, frame, t, e2, base, cpt, dpt, omega, avp, a_d, grav, eta, etad)

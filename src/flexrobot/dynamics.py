@@ -504,7 +504,12 @@ class DriveTable:
         return np.array([th[:, 0], thd[:, 0], thdd[:, 0]])
 
     def grid_index(self, t):
-        """k if ``t`` (s) is the grid's t_k = k h (to 1e-9 relative), else None.
+        """k if ``t`` is the grid's t_k = k h (to 1e-9 relative), else None.
+
+        Parameters
+        ----------
+        t : float
+            Time (s).
 
         Examples
         --------

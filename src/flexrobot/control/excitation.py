@@ -61,6 +61,11 @@ class LissajousTrajectory(Trajectory):
     def states(self, times):
         """:meth:`state` at N times at once (vectorised, the same arithmetic): three arrays (N, 3).
 
+        Parameters
+        ----------
+        times : array_like
+            N times (s).
+
         Examples
         --------
         >>> traj = LissajousTrajectory()

@@ -89,6 +89,9 @@ def run_closed_loop(controller, plant, t_end_s, theta0, theta_dot0=None, substep
     theta = np.array(theta0, dtype=float)
     theta_dot = np.zeros(3) if theta_dot0 is None else np.array(theta_dot0, dtype=float)
     controller.reset()
+    tabulate = getattr(controller.reference, "tabulate", None)
+    if tabulate is not None:  # the control instants' references at once, as Run.closed_loop does
+        tabulate(dt * np.arange(n))
     sensors = exact_sensors(controller, dt)
     out = {"t_s": [], "theta": [], "theta_dot": [], "tau": []}
     p_guess = None

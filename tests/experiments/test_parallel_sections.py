@@ -4,7 +4,7 @@ single-threaded; a pool of workers keeps the calls' order."""
 
 import pytest
 
-from flexrobot.experiments import compare
+from flexrobot.experiments import compare, parallel
 from flexrobot.experiments.control_runs import FAST
 from flexrobot.experiments.report import CROSS_CHECK, cross_check_sizes, write_report
 
@@ -43,15 +43,15 @@ def test_the_exudyn_cross_check_is_the_same_on_one_worker_and_in_the_background(
 
 def test_parallel_runs_on_two_workers_keep_the_order():
     calls = [(pow, (2, n)) for n in range(6)]
-    assert compare.parallel_runs(calls, workers=2) == compare.parallel_runs(calls, workers=1) == [1, 2, 4, 8, 16, 32]
+    assert parallel.parallel_runs(calls, workers=2) == parallel.parallel_runs(calls, workers=1) == [1, 2, 4, 8, 16, 32]
 
 
 def test_background_calls_refuse_other_calls_and_raise_a_call_s_exception():
-    pending = compare.BackgroundCalls([(divmod, (7, 2))])
+    pending = parallel.BackgroundCalls([(divmod, (7, 2))])
     with pytest.raises(ValueError, match="not the calls that were started"):
         pending.results([(divmod, (7, 3))])
     pending.close()  # again: nothing left to stop
-    pending = compare.BackgroundCalls([(divmod, (7, 2)), (divmod, (1, 0))])
+    pending = parallel.BackgroundCalls([(divmod, (7, 2)), (divmod, (1, 0))])
     with pytest.raises(ZeroDivisionError):
         pending.results([(divmod, (7, 2)), (divmod, (1, 0))])
     assert not pending._process.is_alive()

@@ -13,6 +13,7 @@ from .. import __version__
 from ..output import atomic_write
 from . import compare, control, model, vibration, vibration_control
 from .control_runs import FAST, FULL, ControlRuns
+from .parallel import BackgroundCalls
 
 
 #: The title of the cross-check's section (its runs may start before the other sections: :func:`write_report`).
@@ -113,7 +114,7 @@ def write_report(out_dir, only=None, progress: bool = True, fast: bool = False, 
     wall0 = time.perf_counter()
     pending = None
     if workers != 1 and (only is None or only in CROSS_CHECK):
-        pending = compare.BackgroundCalls(compare.cross_check_calls(**cross_check_sizes(FAST if fast else FULL)))
+        pending = BackgroundCalls(compare.cross_check_calls(**cross_check_sizes(FAST if fast else FULL)))
     todo = [(t, f) for t, f in sections(out, progress, fast, workers, pending) if only is None or only in t]
     try:
         for i, (title, func) in enumerate(todo):

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from flexrobot.config import default_config
+from flexrobot.control.compiled import law_kernel, plus_reference_kernel
 from flexrobot.sensors import Measurement, SensorModel, Sensors
 from flexrobot.control import Reference
 from flexrobot.kinematics import Kinematics
@@ -145,6 +146,50 @@ class AnalyticReference:
 
     def drive_jacobian(self, t_s):
         return self.jac
+
+
+def sensor_vector(m):
+    """The compiled loop's measurement vector (``sensors_kernel``): theta, theta_dot, P, P_dot (0 when not
+    measured), e, e_dot, then the gauges' strains and strain rates if the measurement has them."""
+    parts = [m.theta1_rad, m.theta1_dot_rad_s,
+             np.zeros(3) if m.platform_m is None else m.platform_m,
+             np.zeros(3) if m.platform_dot_m_s is None else m.platform_dot_m_s, m.error_rad, m.error_dot_rad_s]
+    if m.strain is not None:
+        parts += [m.strain, m.strain_rate_1_s]
+    return np.concatenate([np.asarray(p, dtype=float) for p in parts])
+
+
+def replay_law(python, compiled, ms, code, times=None):
+    """Two identical controllers on the same measurements ``ms``: ``python`` through its ``torque``, ``compiled``
+    through ``law_kernel`` (its law must have ``code``), at ``times`` (default: the measurements' times).
+
+    Returns the Python and the compiled torques (n, 3), the compiled law after ``finish``, and the drive references
+    (theta_d, theta_dot_d) before each call, (n, 2, 3): the Python controller's and what ``plus_reference_kernel``
+    wrote (NaN where it writes nothing).
+    """
+    times = np.array([m.t_s for m in ms]) if times is None else times
+    law = compiled.compiled(times)
+    assert law is not None and law.code == code
+    want, got, ref_want, ref_got = [], [], [], []
+    for k, m in enumerate(ms):
+        theta_d, theta_dot_d = np.full(3, np.nan), np.full(3, np.nan)
+        plus_reference_kernel(law.code, k, times[k], law.plus, theta_d, theta_dot_d)
+        ref_got.append((theta_d, theta_dot_d))
+        ref_want.append(python.reference.joint(times[k])[:2])
+        want.append(python.torque(times[k], m))
+        tau = np.full(3, np.nan)
+        dt = 0.0 if k == 0 else times[k] - times[k - 1]
+        assert law_kernel(law.code, k, times[k], dt, sensor_vector(m), law.tables, law.params, law.state,
+                          law.nominal, law.plus, tau) == 0
+        got.append(tau)
+    law.finish(len(ms), times)
+    return np.array(want), np.array(got), law, (np.array(ref_want), np.array(ref_got))
+
+
+@pytest.fixture(scope="session")
+def replay():
+    """The compiled laws' replay against the Python laws (:func:`replay_law`, :func:`sensor_vector`)."""
+    return SimpleNamespace(law=replay_law, sensor_vector=sensor_vector)
 
 
 @pytest.fixture(scope="session")

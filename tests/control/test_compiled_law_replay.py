@@ -47,28 +47,6 @@ def measurements(reference, n=N_CALLS):
     return out
 
 
-def sensor_vector(m):
-    """The compiled loop's measurement vector: theta, theta_dot, P, P_dot (not measured: 0), e, e_dot."""
-    return np.concatenate([m.theta1_rad, m.theta1_dot_rad_s, np.zeros(6), m.error_rad, m.error_dot_rad_s])
-
-
-def replay(python, compiled, ms, code):
-    """The Python and the compiled torques (n, 3) and the compiled law after ``finish``."""
-    times = np.array([m.t_s for m in ms])
-    law = compiled.compiled(times)
-    assert law is not None and law.code == code
-    want, got = [], []
-    for k, m in enumerate(ms):
-        want.append(python.torque(m.t_s, m))
-        tau = np.full(3, np.nan)
-        dt = 0.0 if k == 0 else times[k] - times[k - 1]
-        assert law_kernel(law.code, k, times[k], dt, sensor_vector(m), law.tables, law.params, law.state,
-                          law.nominal, law.plus, tau) == 0
-        got.append(tau)
-    law.finish(len(ms), times)
-    return np.array(want), np.array(got), law
-
-
 def assert_same(python, compiled, names):
     for name in names:
         a, b = getattr(python, name), getattr(compiled, name)
@@ -85,31 +63,31 @@ PID_CASES = {
 
 
 @pytest.mark.parametrize("case", list(PID_CASES))
-def test_compiled_pid_gives_the_python_torques_and_integral(parts, case):
+def test_compiled_pid_gives_the_python_torques_and_integral(parts, replay, case):
     cfg, reference, nominal, tau0 = parts
     kwargs = dict(PID_CASES[case])
     if kwargs.get("feedforward"):
         kwargs["tau0"] = tau0
     python, compiled = (PIDController(reference, model=nominal, **kwargs) for _ in range(2))
-    want, got, law = replay(python, compiled, measurements(reference), LAW_PID)
+    want, got, law, _ = replay.law(python, compiled, measurements(reference), LAW_PID)
     assert np.abs(want).max() > 0.1  # N m
     np.testing.assert_array_equal(got, want)
     assert_same(python, compiled, ("integral_rad_s", "_t_prev_s"))
     assert np.abs(python.integral_rad_s).max() > 0.0
 
 
-def test_compiled_ctc_gives_the_python_torques(parts):
+def test_compiled_ctc_gives_the_python_torques(parts, replay):
     """Each controller with its own nominal model (the forward kinematics warm-starts from the model's last
     platform centre)."""
     cfg, reference, _, _ = parts
     python, compiled = (ComputedTorqueController(reference, RigidModel(cfg)) for _ in range(2))
-    want, got, law = replay(python, compiled, measurements(reference), LAW_CTC)
+    want, got, law, _ = replay.law(python, compiled, measurements(reference), LAW_CTC)
     assert np.abs(want).max() > 1.0
     np.testing.assert_array_equal(got, want)
     assert_same(python, compiled, ("_t_prev_s",))
 
 
-def test_compiled_ctc_reports_a_failed_forward_kinematics(parts):
+def test_compiled_ctc_reports_a_failed_forward_kinematics(parts, replay):
     """Drive angles no platform closes: the law returns the model's status, ``refuse`` raises its error."""
     cfg, reference, _, _ = parts
     python, compiled = (ComputedTorqueController(reference, RigidModel(cfg)) for _ in range(2))
@@ -120,8 +98,8 @@ def test_compiled_ctc_reports_a_failed_forward_kinematics(parts):
         python.torque(0.0, bad)
     law = compiled.compiled(np.array([0.0]))
     tau = np.full(3, np.nan)
-    status = law_kernel(law.code, 0, 0.0, 0.0, sensor_vector(bad), law.tables, law.params, law.state, law.nominal,
-                        law.plus, tau)
+    status = law_kernel(law.code, 0, 0.0, 0.0, replay.sensor_vector(bad), law.tables, law.params, law.state,
+                        law.nominal, law.plus, tau)
     assert status != 0 and np.isnan(tau).all()
     with pytest.raises(WorkspaceError):
         law.refuse(bad.theta1_rad)
@@ -142,12 +120,12 @@ ASMNN_STATE = ("last_s", "_t_prev_s", "weights", "_w_dot", "_have_w_dot", "_x", 
 
 
 @pytest.mark.parametrize("case", list(SLIDING_CASES))
-def test_compiled_sliding_law_gives_the_python_torques_and_state(parts, case):
+def test_compiled_sliding_law_gives_the_python_torques_and_state(parts, replay, case):
     cfg, reference, nominal, tau0 = parts
     kwargs = dict(SLIDING_CASES[case])
     cls = kwargs.pop("cls")
     python, compiled = (cls(reference, nominal, tau0=tau0, **kwargs) for _ in range(2))
-    want, got, law = replay(python, compiled, measurements(reference), LAW_SLIDING)
+    want, got, law, _ = replay.law(python, compiled, measurements(reference), LAW_SLIDING)
     assert np.abs(want).max() > 1.0
     np.testing.assert_array_equal(got, want)
     assert_same(python, compiled, ASMNN_STATE if cls is ASMNN else ASMNN_STATE[:2])
@@ -163,7 +141,7 @@ def test_compiled_sliding_law_gives_the_python_torques_and_state(parts, case):
         assert law.state[6].shape == (0, 24)  # no record rows
 
 
-def test_floats_not_given_are_off(parts):
+def test_floats_not_given_are_off(parts, replay):
     """A sliding law built with k1 and k2 alone (``compiled_law``'s missing floats: -1, off) runs without a boundary
     layer: the torques of the SMC with ``boundary_layer_rad_s=None``."""
     cfg, reference, nominal, tau0 = parts
@@ -178,8 +156,9 @@ def test_floats_not_given_are_off(parts):
     for k, m in enumerate(ms):
         want.append(python.torque(m.t_s, m))
         tau = np.full(3, np.nan)
-        law_kernel(law.code, k, times[k], 0.0 if k == 0 else times[k] - times[k - 1], sensor_vector(m), law.tables,
-                   law.params, law.state, law.nominal, law.plus, tau)
+        dt = 0.0 if k == 0 else times[k] - times[k - 1]
+        law_kernel(law.code, k, times[k], dt, replay.sensor_vector(m), law.tables, law.params, law.state, law.nominal,
+                   law.plus, tau)
         got.append(tau)
     assert np.abs(np.array([m.error_dot_rad_s for m in ms])).max() < 0.1  # rad/s: inside a layer of 1 rad/s
     np.testing.assert_array_equal(got, want)

@@ -16,7 +16,7 @@ from flexrobot.config import default_config
 from flexrobot.control import Reference, Tau0Table
 from flexrobot.control.asmnn_plus import ASMNNPlus
 from flexrobot.control.compiled import (LAW_PLUS, LAW_SLIDING, P_COMPENSATION, P_DAMPING, P_ESTIMATOR, P_REGRESSOR,
-                                        P_SAG, P_SPLIT, law_kernel, plus_reference_kernel)
+                                        P_SAG, P_SPLIT, plus_reference_kernel)
 from flexrobot.control.deflection import DeflectionCompensation
 from flexrobot.control.friction import DriveFriction
 from flexrobot.control.payload_id import PayloadRegressor
@@ -70,16 +70,6 @@ def measurements(reference, compensation, n=N_CALLS, platform=True, strain=True)
     return out
 
 
-def sensor_vector(m):
-    """The compiled loop's measurement vector (sensors_kernel): theta, theta_dot, P, P_dot, e, e_dot, strains, rates."""
-    parts = [m.theta1_rad, m.theta1_dot_rad_s,
-             np.zeros(3) if m.platform_m is None else m.platform_m,
-             np.zeros(3) if m.platform_dot_m_s is None else m.platform_dot_m_s, m.error_rad, m.error_dot_rad_s]
-    if m.strain is not None:
-        parts += [m.strain, m.strain_rate_1_s]
-    return np.concatenate([np.asarray(p, dtype=float) for p in parts])
-
-
 def plus_state(controller):
     """What an ASMNNPlus carries from one call to the next (tests/test_simulation_compiled.py's ``_plus_state``)."""
     est = controller.estimator
@@ -92,28 +82,6 @@ def plus_state(controller):
     if controller.rate_split is not None:
         state["split"] = controller.rate_split.state
     return state
-
-
-def replay(python, compiled, ms, times=None):
-    """Python torques, compiled torques (n, 3), the compensated references of both ((n, 2, 3) each: theta_d,
-    theta_dot_d before each call) and the law after ``finish``."""
-    times = np.array([m.t_s for m in ms]) if times is None else times
-    law = compiled.compiled(times)
-    assert law is not None and law.code == LAW_PLUS
-    want, got, ref_want, ref_got = [], [], [], []
-    for k, m in enumerate(ms):
-        theta_d, theta_dot_d = np.full(3, np.nan), np.full(3, np.nan)
-        plus_reference_kernel(law.code, k, times[k], law.plus, theta_d, theta_dot_d)
-        ref_got.append((theta_d, theta_dot_d))
-        ref_want.append(python.reference.joint(times[k])[:2])
-        want.append(python.torque(times[k], m))
-        tau = np.full(3, np.nan)
-        dt = 0.0 if k == 0 else times[k] - times[k - 1]
-        assert law_kernel(law.code, k, times[k], dt, sensor_vector(m), law.tables, law.params, law.state,
-                          law.nominal, law.plus, tau) == 0
-        got.append(tau)
-    law.finish(len(ms), times)
-    return np.array(want), np.array(got), np.array(ref_want), np.array(ref_got), law
 
 
 def assert_same_state(python, compiled, law, n):
@@ -172,12 +140,12 @@ CASES = {
 
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_compiled_plus_law_gives_the_python_torques_and_state(parts, case):
+def test_compiled_plus_law_gives_the_python_torques_and_state(parts, replay, case):
     kwargs, flags = CASES[case]
     python, compiled = two(parts, **kwargs)
     reference, _, _, compensation, _ = parts
     ms = measurements(reference, compensation)
-    want, got, ref_want, ref_got, law = replay(python, compiled, ms)
+    want, got, law, (ref_want, ref_got) = replay.law(python, compiled, ms, LAW_PLUS)
     assert {i for i, f in enumerate(law.plus[1]) if f} == flags
     assert np.abs(want).max() > 1.0  # N m
     np.testing.assert_array_equal(got, want)
@@ -194,7 +162,7 @@ def test_compiled_plus_law_gives_the_python_torques_and_state(parts, case):
         assert python.payload_log[0] == pytest.approx(SAG_KG, abs=0.1)  # one step of the law from the sag's
 
 
-def test_the_start_from_the_sag_is_clipped_to_the_mass_range(parts):
+def test_the_start_from_the_sag_is_clipped_to_the_mass_range(parts, replay):
     """A platform sagged by 10.8 kg against a range of (0, 5) kg, then one raised by as much against (1, 50) kg."""
     reference, _, _, compensation, _ = parts
     ms = measurements(reference, compensation, n=3)
@@ -202,32 +170,32 @@ def test_the_start_from_the_sag_is_clipped_to_the_mass_range(parts):
         python, compiled = two(parts, regressor=True, compensation=True, measurement="fused", mass_range_kg=mass_range)
         if bound == 1.0:  # the platform above P_d: a negative payload
             ms = [replace(m, platform_m=2 * reference.task(m.t_s)[0] - m.platform_m) for m in ms]
-        want, got, _, _, law = replay(python, compiled, ms)
+        want, got, law, _ = replay.law(python, compiled, ms, LAW_PLUS)
         np.testing.assert_array_equal(got, want)
         assert_same_state(python, compiled, law, len(ms))
         assert law.outputs(3)["payload_estimate_kg"][0] == pytest.approx(bound, abs=0.05)
 
 
-def test_damping_without_gauges_adds_nothing(parts):
+def test_damping_without_gauges_adds_nothing(parts, replay):
     """The damping block on a plant without strain gauges (an 18-value measurement vector): no damping torque."""
     reference, _, _, compensation, _ = parts
     ms = measurements(reference, compensation, n=5, strain=False)
     python, compiled = two(parts, damping_gain=K_DAMP, weights=WEIGHTS)
-    want, got, _, _, law = replay(python, compiled, ms)
-    assert sensor_vector(ms[0]).shape == (18,)
+    want, got, law, _ = replay.law(python, compiled, ms, LAW_PLUS)
+    assert replay.sensor_vector(ms[0]).shape == (18,)
     np.testing.assert_array_equal(got, want)
     bare = two(parts, weights=WEIGHTS)
-    np.testing.assert_array_equal(got, replay(*bare, ms)[1])
+    np.testing.assert_array_equal(got, replay.law(*bare, ms, LAW_PLUS)[1])
 
 
-def test_a_repeated_instant_does_not_step_the_estimator(parts):
+def test_a_repeated_instant_does_not_step_the_estimator(parts, replay):
     """A second call at the time of the last one (dt = 0) leaves the estimate where it is, as PayloadEstimator."""
     reference, _, _, compensation, _ = parts
     ms = measurements(reference, compensation, n=6)
     ms = ms[:3] + [ms[2]] + ms[3:]
     times = np.array([m.t_s for m in ms])
     python, compiled = two(parts, regressor=True, compensation=True, measurement="fused")
-    want, got, _, _, law = replay(python, compiled, ms, times)
+    want, got, law, _ = replay.law(python, compiled, ms, LAW_PLUS, times)
     np.testing.assert_array_equal(got, want)
     assert_same_state(python, compiled, law, len(ms))
     estimate = law.outputs(len(ms))["payload_estimate_kg"]

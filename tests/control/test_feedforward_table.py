@@ -101,6 +101,20 @@ def test_at_is_the_table_point_by_point(ref):
             np.testing.assert_allclose(inertia[i], one.inertia(t), rtol=1e-14)
 
 
+@pytest.mark.parametrize("given", [False, True], ids=["model", "samples"])
+def test_at_is_the_same_table_call_by_call_bit_for_bit(ref, given):
+    """at()'s arrays against the same table's __call__ and inertia(), bit for bit: before t = 0, on a node,
+    within 1e-9 of one on either side, between nodes, half-way (the nearest node rounds half to even), after the
+    last given sample (held); no times, no rows."""
+    times = DT * np.array([-3.0, 0.0, 1.0, 2.0 + 5e-10, 3.0 - 5e-10, 3.3, 2.5, 3.5, 4.5, 9.7, 12.0])
+    table = (Tau0Table.from_samples(ref, AngleModel(), DT, np.arange(18.0).reshape(6, 3)) if given
+             else Tau0Table(ref, BatchModel(), DT))
+    tau, inertia = table.at(times)
+    np.testing.assert_array_equal(tau, [table(t) for t in times])
+    np.testing.assert_array_equal(inertia, [table.inertia(t) for t in times])
+    assert [a.shape for a in table.at([])] == [(0, 3), (0, 3, 3)]
+
+
 def test_state_and_load_hand_the_table_over(ref):
     table = Tau0Table.from_samples(ref, AngleModel(), DT, np.arange(9.0).reshape(3, 3), source="test")
     table.inertia(0.0)

@@ -274,11 +274,20 @@ class Tau0Table:
         (True, (2, 3, 3))
         """
         times = np.asarray(times_s, dtype=float).ravel()
-        if len(times):
-            self.precompute(float(times.max()) + self.dt_s)  # the interpolation's right node too
-        tau = np.array([self(t) for t in times]).reshape(-1, 3)
-        inertia = np.array([self.inertia(t) for t in times]).reshape(-1, 3, 3)
-        return tau, inertia
+        if not len(times):
+            return np.zeros((0, 3)), np.zeros((0, 3, 3))
+        self.precompute(float(times.max()) + self.dt_s)  # the interpolation's right node too
+        x = np.maximum(times, 0.0) / self.dt_s
+        k = np.floor(x).astype(np.int64)
+        frac = (x - k)[:, None]
+        nearest = np.rint(x).astype(np.int64)  # round() of inertia(): half to even
+        nodes = range(max(int(k.max()) + 1, int(nearest.max())) + 1)
+        values = np.array([self._node(j) for j in nodes])  # (held after the last given sample)
+        inertias = np.array([self._inertia[j if self._last is None else min(j, self._last)] for j in nodes])
+        lo, hi = values[k], values[k + 1]
+        # __call__'s three cases: on a node, on the next one, between them (the same arithmetic)
+        tau = np.where(frac < 1e-9, lo, np.where(frac > 1.0 - 1e-9, hi, (1.0 - frac) * lo + frac * hi))
+        return tau, inertias[nearest]
 
     def __call__(self, t_s: float) -> np.ndarray:
         """tau_0 (3,), N m, at ``t_s`` (linear interpolation on the grid)."""

@@ -7,6 +7,11 @@ COMPILED := $(VENV)/.compiled
 
 .PHONY: test coverage paper bench mutation clean clean-cache
 
+# Python's bytecode caches are written into the tree's __pycache__ (beside numba's) even where the environment
+# sets PYTHONDONTWRITEBYTECODE: without them every test worker, spawned process and report worker compiles the
+# package and the tests from source (2.4 s of each worker's collection; docs/testing.md).
+unexport PYTHONDONTWRITEBYTECODE
+
 $(STAMP): pyproject.toml
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "error: $(PYTHON) not found (set PYTHON=...)"; exit 2; }
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)

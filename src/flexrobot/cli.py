@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import json
 import os
 import sys
@@ -422,8 +423,10 @@ def cmd_paper(args):
     return EXIT_OK
 
 
+@functools.cache
 def build_parser() -> argparse.ArgumentParser:
-    """The ``flexrobot`` argument parser: one subcommand per command, each with a ``--help`` of its own.
+    """The ``flexrobot`` argument parser: one subcommand per command, each with a ``--help`` of its own (built once
+    per process: parsing does not change it).
 
     Examples
     --------

@@ -54,5 +54,7 @@ def test_recursion_is_lfilter_and_starts_in_steady_state():
 
 @pytest.mark.parametrize("cutoff_hz, damping", [(0.0, 0.7), (500.0, 0.7), (float("nan"), 0.7), (30.0, 0.0)])
 def test_bad_parameters_are_one_clear_error(cutoff_hz, damping):
-    with pytest.raises(FlexrobotError, match="low-pass filter"):
+    with pytest.raises(FlexrobotError, match="low-pass filter") as err:
         low_pass_coefficients(cutoff_hz, T, damping)
+    if damping > 0.0:  # a bad cut-off: the message gives the allowed range, up to the Nyquist frequency
+        assert f"(0, {0.5 / T:g}) Hz" in str(err.value)

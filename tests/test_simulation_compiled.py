@@ -255,24 +255,10 @@ PLUS_CASES = {
 }
 
 
-def _plus_state(controller):
-    """What an ASMNNPlus carries from one call to the next (and after the run)."""
-    est = controller.estimator
-    state = {name: getattr(controller, name) for name in ("weights", "_w_dot", "last_s", "_t_prev_s", "_have_w_dot",
-                                                          "_tau_held", "_tau_d_held", "_tau_d")}
-    state["payload_log"] = np.array(controller.payload_log)
-    if est is not None:
-        state.update(mass=est.mass_kg, r_f=est._r_f, y_f=est._y_f, last_t=est._last[0], last_theta=est._last[1],
-                     last_theta_dot=est._last[2])
-    if controller.rate_split is not None:
-        state["split"] = controller.rate_split.state
-    return state
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("case", list(PLUS_CASES))
 @pytest.mark.parametrize("own_reference", [True, False], ids=["controller-reference", "base-reference"])
-def test_the_plus_law_gives_the_python_loops_results(case, own_reference, monkeypatch):
+def test_the_plus_law_gives_the_python_loops_results(case, own_reference, monkeypatch, plus):
     """asmnn-plus's compiled law on both loops: the same results, payload estimate and state after the run; the sensors
     reading the controller's compensated reference (as ``Run.run``) or the run's own (its drive angles do not move)."""
     run = Run(RunSpec(t_end_s=T_END_S, **PLUS_CASES[case]))
@@ -283,7 +269,7 @@ def test_the_plus_law_gives_the_python_loops_results(case, own_reference, monkey
             if path == "python":
                 m.setattr(simulation, "_compiled_parts", lambda *args: None)
             res = run.closed_loop(run.controller, reference, T_END_S)
-        out[path] = (res, _plus_state(run.controller), run.plant.state.q.copy())
+        out[path] = (res, plus.state(run.controller), run.plant.state.q.copy())
     (a, state_a, q_a), (b, state_b, q_b) = out["python"], out["compiled"]
     assert_same_results(a, b)
     assert len(b.t_s) == 80 and b.info["status"] == "ok"

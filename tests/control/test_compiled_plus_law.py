@@ -70,22 +70,8 @@ def measurements(reference, compensation, n=N_CALLS, platform=True, strain=True)
     return out
 
 
-def plus_state(controller):
-    """What an ASMNNPlus carries from one call to the next (tests/test_simulation_compiled.py's ``_plus_state``)."""
-    est = controller.estimator
-    state = {name: getattr(controller, name) for name in ("weights", "_w_dot", "last_s", "_t_prev_s", "_have_w_dot",
-                                                          "_tau_held", "_tau_d_held", "_tau_d", "_x", "_h")}
-    state["payload_log"] = np.array(controller.payload_log)
-    if est is not None:
-        state.update(mass=est.mass_kg, r_f=est._r_f, y_f=est._y_f, last_t=est._last[0], last_theta=est._last[1],
-                     last_theta_dot=est._last[2])
-    if controller.rate_split is not None:
-        state["split"] = controller.rate_split.state
-    return state
-
-
-def assert_same_state(python, compiled, law, n):
-    a, b = plus_state(python), plus_state(compiled)
+def assert_same_state(plus, python, compiled, law, n):
+    a, b = plus.state(python), plus.state(compiled)
     assert list(a) == list(b)
     for name, value in a.items():
         np.testing.assert_array_equal(b[name], value, err_msg=name)
@@ -140,7 +126,7 @@ CASES = {
 
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_compiled_plus_law_gives_the_python_torques_and_state(parts, replay, case):
+def test_compiled_plus_law_gives_the_python_torques_and_state(parts, replay, plus, case):
     kwargs, flags = CASES[case]
     python, compiled = two(parts, **kwargs)
     reference, _, _, compensation, _ = parts
@@ -149,7 +135,7 @@ def test_compiled_plus_law_gives_the_python_torques_and_state(parts, replay, cas
     assert {i for i, f in enumerate(law.plus[1]) if f} == flags
     assert np.abs(want).max() > 1.0  # N m
     np.testing.assert_array_equal(got, want)
-    assert_same_state(python, compiled, law, len(ms))
+    assert_same_state(plus, python, compiled, law, len(ms))
     if P_COMPENSATION in flags:  # the drive references the sensors read: the compensated ones at the estimate
         np.testing.assert_array_equal(ref_got, ref_want)
         base = np.array([reference.joint(m.t_s)[:2] for m in ms])
@@ -162,7 +148,7 @@ def test_compiled_plus_law_gives_the_python_torques_and_state(parts, replay, cas
         assert python.payload_log[0] == pytest.approx(SAG_KG, abs=0.1)  # one step of the law from the sag's
 
 
-def test_the_start_from_the_sag_is_clipped_to_the_mass_range(parts, replay):
+def test_the_start_from_the_sag_is_clipped_to_the_mass_range(parts, replay, plus):
     """A platform sagged by 10.8 kg against a range of (0, 5) kg, then one raised by as much against (1, 50) kg."""
     reference, _, _, compensation, _ = parts
     ms = measurements(reference, compensation, n=3)
@@ -172,7 +158,7 @@ def test_the_start_from_the_sag_is_clipped_to_the_mass_range(parts, replay):
             ms = [replace(m, platform_m=2 * reference.task(m.t_s)[0] - m.platform_m) for m in ms]
         want, got, law, _ = replay.law(python, compiled, ms, LAW_PLUS)
         np.testing.assert_array_equal(got, want)
-        assert_same_state(python, compiled, law, len(ms))
+        assert_same_state(plus, python, compiled, law, len(ms))
         assert law.outputs(3)["payload_estimate_kg"][0] == pytest.approx(bound, abs=0.05)
 
 
@@ -188,7 +174,7 @@ def test_damping_without_gauges_adds_nothing(parts, replay):
     np.testing.assert_array_equal(got, replay.law(*bare, ms, LAW_PLUS)[1])
 
 
-def test_a_repeated_instant_does_not_step_the_estimator(parts, replay):
+def test_a_repeated_instant_does_not_step_the_estimator(parts, replay, plus):
     """A second call at the time of the last one (dt = 0) leaves the estimate where it is, as PayloadEstimator."""
     reference, _, _, compensation, _ = parts
     ms = measurements(reference, compensation, n=6)
@@ -197,7 +183,7 @@ def test_a_repeated_instant_does_not_step_the_estimator(parts, replay):
     python, compiled = two(parts, regressor=True, compensation=True, measurement="fused")
     want, got, law, _ = replay.law(python, compiled, ms, LAW_PLUS, times)
     np.testing.assert_array_equal(got, want)
-    assert_same_state(python, compiled, law, len(ms))
+    assert_same_state(plus, python, compiled, law, len(ms))
     estimate = law.outputs(len(ms))["payload_estimate_kg"]
     assert estimate[3] == estimate[2] and estimate[4] != estimate[3]
 

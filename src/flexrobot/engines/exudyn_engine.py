@@ -229,22 +229,20 @@ class _ExudynRobot:
         from lists of Python floats (a list lookup, not a numpy call), off it from the table's IK."""
         theta_ref = float(self.theta0[i, 0])
         drives = self._drives
-        angles = (drives.table[:, 0, i] - theta_ref).tolist()
-        rates = drives.table[:, 1, i].tolist()
 
-        def uf(mbs, t, item, l_off):
-            if self._static_phase:
-                return 0.0
-            k = drives.grid_index(t)
-            return angles[k] if k is not None else float(drives(t)[0, i]) - theta_ref
+        def offset(row, shift):
+            """Exudyn's user function of the table's ``row`` (0: angle, 1: rate) of drive i, less ``shift``."""
+            grid = (drives.table[:, row, i] - shift).tolist()
 
-        def uf_t(mbs, t, item, l_off):
-            if self._static_phase:
-                return 0.0
-            k = drives.grid_index(t)
-            return rates[k] if k is not None else float(drives(t)[1, i])
+            def user_function(mbs, t, item, l_off):
+                if self._static_phase:
+                    return 0.0
+                k = drives.grid_index(t)
+                return grid[k] if k is not None else float(drives(t)[row, i]) - shift
 
-        return uf, uf_t
+            return user_function
+
+        return offset(0, theta_ref), offset(1, 0.0)
 
     def _passive_damper(self, m0, m1, c):
         """Viscous friction of a passive revolute joint (rotation about the joint frame's z axis)."""
